@@ -1,0 +1,193 @@
+"""Quadrature on ``B_i ∩ T`` for the elements ``T`` a disk covers or cuts.
+
+Rules:
+
+* ``subcell`` (default): elements inside the disk use the degree-4 rule on the
+  whole element; cut elements are split into ``m^2`` sub-triangles, the signed
+  distance ``R - |x - x_i|`` is interpolated linearly on each, and the part where
+  it is positive (a triangle or a quadrilateral) carries the degree-4 rule.  The
+  integrated region then moves continuously with the particle, so its velocity
+  varies smoothly with its position (DESIGN §2).
+* ``indicator``: the degree-4 rule on every touched element with the weights of
+  points outside the disk set to zero (the "indicator at a few points" baseline).
+
+A disk straddling a periodic side is integrated as its images inside the box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .mesh import StructuredMesh
+from .mini import QUAD4_L, QUAD4_W
+
+RULES = ("subcell", "indicator")
+
+
+@dataclass
+class DiskQuadrature:
+    """Points of one disk: element ``elem``, barycentric ``lam``, weight ``w`` (area),
+    physical position ``x`` and ``centre`` of the image the point belongs to."""
+
+    elem: np.ndarray
+    lam: np.ndarray
+    w: np.ndarray
+    x: np.ndarray
+    centre: np.ndarray  # (nq, 2): image centre, so x - centre is the true offset
+
+
+@lru_cache(maxsize=8)
+def _subtriangles(m: int) -> np.ndarray:
+    """Barycentric vertices (m^2, 3, 3) of the uniform split of the reference triangle."""
+    out = []
+    for i in range(m):
+        for j in range(m - i):
+            a = (i, j)
+            b = (i + 1, j)
+            c = (i, j + 1)
+            out.append([a, b, c])
+            if i + j < m - 1:
+                out.append([b, (i + 1, j + 1), c])
+    ij = np.array(out, dtype=float) / m  # (ns, 3, 2): (l1, l2)
+    return np.concatenate([1.0 - ij.sum(axis=2, keepdims=True), ij], axis=2)
+
+
+def _touched(V: np.ndarray, c: np.ndarray, R: float) -> np.ndarray:
+    """Mask of triangles (ne, 3, 2) meeting the open disk ``|x - c| < R``."""
+    d = V - c
+    hit = (np.einsum("eki,eki->ek", d, d) < R * R).any(axis=1)
+    for k in range(3):
+        a, b = V[:, k], V[:, (k + 1) % 3]
+        ab = b - a
+        s = np.clip(np.einsum("ei,ei->e", c - a, ab) / np.einsum("ei,ei->e", ab, ab), 0.0, 1.0)
+        q = a + s[:, None] * ab - c
+        hit |= np.einsum("ei,ei->e", q, q) < R * R
+    # centre inside the triangle (disk smaller than an element)
+    cross = []
+    for k in range(3):
+        a, b = V[:, k], V[:, (k + 1) % 3]
+        cross.append((b[:, 0] - a[:, 0]) * (c[1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[0] - a[:, 0]))
+    cross = np.stack(cross, axis=1)
+    hit |= (cross >= 0).all(axis=1) | (cross <= 0).all(axis=1)
+    return hit
+
+
+def _clip_pieces(lamv: np.ndarray, s: np.ndarray):
+    """Sub-triangles ``lamv`` (n, 3, 3) with level-set values ``s`` (n, 3): the pieces
+    where the linear interpolant of ``s`` is positive, as triangles (k, 3, 3), and
+    the index of the sub-triangle each piece came from."""
+    inside = s > 0
+    n_in = inside.sum(axis=1)
+    full = n_in == 3
+    cut = (n_in == 1) | (n_in == 2)
+    pieces = [lamv[full]]
+    owner = [np.nonzero(full)[0]]
+    if cut.any():
+        idx = np.nonzero(cut)[0]
+        L, S, In = lamv[idx], s[idx], inside[idx]
+        # the odd vertex: inside when one is inside, outside when two are
+        odd = np.where(n_in[idx] == 1, np.argmax(In, axis=1), np.argmin(In, axis=1))
+        order = (odd[:, None] + np.arange(3)[None, :]) % 3
+        L = np.take_along_axis(L, order[:, :, None], axis=1)
+        S = np.take_along_axis(S, order, axis=1)
+        t1 = S[:, 0] / (S[:, 0] - S[:, 1])
+        t2 = S[:, 0] / (S[:, 0] - S[:, 2])
+        p1 = L[:, 0] + t1[:, None] * (L[:, 1] - L[:, 0])
+        p2 = L[:, 0] + t2[:, None] * (L[:, 2] - L[:, 0])
+        one = n_in[idx] == 1
+        pieces.append(np.stack([L[one, 0], p1[one], p2[one]], axis=1))
+        owner.append(idx[one])
+        two = ~one
+        pieces.append(np.stack([p1[two], L[two, 1], L[two, 2]], axis=1))
+        pieces.append(np.stack([p1[two], L[two, 2], p2[two]], axis=1))
+        owner += [idx[two], idx[two]]
+    return np.concatenate(pieces), np.concatenate(owner)
+
+
+def _piece_points(pieces: np.ndarray):
+    """Degree-4 points in pieces (k, 3, 3): barycentric (k*6, 3) and area fractions (k*6,)."""
+    lam = np.einsum("qj,kjl->kql", QUAD4_L, pieces).reshape(-1, 3)
+    e1 = pieces[:, 1, 1:] - pieces[:, 0, 1:]
+    e2 = pieces[:, 2, 1:] - pieces[:, 0, 1:]
+    frac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])  # reference area 1/2 -> fraction
+    w = (frac[:, None] * QUAD4_W[None, :]).reshape(-1)
+    return lam, w
+
+
+def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
+    box = smesh.box
+    shifts = []
+    for axis, L in ((0, box.Lx), (1, box.Ly)):
+        opts = [0.0]
+        if box.periodic[axis]:
+            if c[axis] - R < 0:
+                opts.append(L)
+            if c[axis] + R > L:
+                opts.append(-L)
+        shifts.append(opts)
+    return [c + np.array([sx, sy]) for sx in shifts[0] for sy in shifts[1]]
+
+
+def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4) -> DiskQuadrature:
+    """Quadrature of ``B(c, R)`` over the mesh (see module docstring).
+
+    ``V_all`` (ne, 3, 2) and ``area_all`` (ne,) are the element vertices and areas.
+    """
+    if rule not in RULES:
+        raise ValueError(f"unknown cut-cell rule {rule!r}")
+    parts = []
+    for ci in _images(smesh, np.asarray(c, dtype=float), R):
+        cand = smesh.cells_in_box(ci - R, ci + R)
+        if cand.size == 0:
+            continue
+        V = V_all[cand]
+        hit = _touched(V, ci, R)
+        cand, V = cand[hit], V[hit]
+        if cand.size == 0:
+            continue
+        if rule == "indicator":
+            lam = np.tile(QUAD4_L, (len(cand), 1))
+            elem = np.repeat(cand, len(QUAD4_W))
+            w = (area_all[cand][:, None] * QUAD4_W[None, :]).ravel()
+            x = np.einsum("qj,ejd->eqd", QUAD4_L, V).reshape(-1, 2)
+            keep = np.einsum("qd,qd->q", x - ci, x - ci) < R * R
+            parts.append((elem[keep], lam[keep], w[keep], x[keep], ci))
+            continue
+        dist = R - np.sqrt(np.einsum("ekd,ekd->ek", V - ci, V - ci))
+        inside = (dist >= 0).all(axis=1)
+        # whole elements
+        ei = cand[inside]
+        lam_i = np.tile(QUAD4_L, (len(ei), 1))
+        w_i = (area_all[ei][:, None] * QUAD4_W[None, :]).ravel()
+        elem_i = np.repeat(ei, len(QUAD4_W))
+        # cut elements: linear level set on m^2 sub-triangles
+        ec = cand[~inside]
+        Vc = V[~inside]
+        sub = _subtriangles(m)  # (ns, 3, 3)
+        ns = sub.shape[0]
+        xs = np.einsum("skj,ejd->eskd", sub, Vc)  # (nc, ns, 3, 2)
+        s = R - np.sqrt(np.einsum("eskd,eskd->esk", xs - ci, xs - ci))
+        pieces, owner = _clip_pieces(np.broadcast_to(sub, (len(ec), ns, 3, 3)).reshape(-1, 3, 3), s.reshape(-1, 3))
+        lam_c, frac = _piece_points(pieces)
+        pe = ec[owner // ns]
+        elem_c = np.repeat(pe, len(QUAD4_W))
+        w_c = frac * area_all[elem_c]
+        lam = np.concatenate([lam_i, lam_c])
+        elem = np.concatenate([elem_i, elem_c])
+        w = np.concatenate([w_i, w_c])
+        x = np.einsum("qj,qjd->qd", lam, V_all[elem])
+        parts.append((elem, lam, w, x, ci))
+    if not parts:
+        z = np.zeros(0)
+        return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)))
+    elem = np.concatenate([p[0] for p in parts])
+    return DiskQuadrature(
+        elem,
+        np.concatenate([p[1] for p in parts]),
+        np.concatenate([p[2] for p in parts]),
+        np.concatenate([p[3] for p in parts]),
+        np.concatenate([np.broadcast_to(p[4], (len(p[0]), 2)) for p in parts]),
+    )
