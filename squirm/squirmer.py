@@ -72,3 +72,22 @@ def exact_exterior(x, centre, theta, alpha, R):
     f = U * R**2 / r2
     ur, up = f * np.cos(phi - theta), f * np.sin(phi - theta)
     return np.stack([ur * np.cos(phi) - up * np.sin(phi), ur * np.sin(phi) + up * np.cos(phi)], axis=-1)
+
+
+# Speeds of one squirmer (alpha = 1) in the unit box, from body-fitted conforming
+# FEM converged to 1e-8 (DESIGN §2): biperiodic with the zero-mean-velocity gauge,
+# and the closed box with no-slip walls.  Keyed by radius.
+EXACT_SPEED_UNIT_BOX = {
+    "periodic": {0.015: 0.499647, 0.05: 0.496073, 0.1: 0.484270},
+    "walls": {0.015: 0.499203, 0.05: 0.491214, 0.1: 0.465768},
+}
+
+
+def reference_speed(R: float, alpha: float, boundary: str, Lx: float = 1.0, Ly: float = 1.0):
+    """Exact swimming speed of a centred squirmer in the unit box, or ``None`` if not tabulated."""
+    if Lx != 1.0 or Ly != 1.0:
+        return None
+    for r, s in EXACT_SPEED_UNIT_BOX.get(boundary, {}).items():
+        if abs(r - R) < 1e-12:
+            return s * alpha
+    return None

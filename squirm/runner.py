@@ -1,0 +1,134 @@
+"""Glue between a scene, the stepper and the writer: builds, runs, records, summarises.
+
+The stepper does no I/O; the writer knows no physics; this module is the only
+place where the two meet (Dedalus-style: problem, solver and output handlers
+apart, output cadence declared once).
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from .io import Writer
+from .scenes import Scene, build_method
+from .squirmer import reference_speed, swim_direction
+from .stepper import Simulation
+
+
+@dataclass
+class RunResult:
+    path: Path
+    steps: int
+    interrupted: bool
+    records: list  # per step: dict of summary numbers
+    h: float
+    dx: float
+    setup_time: float
+
+
+@contextmanager
+def _graceful():
+    """SIGINT/SIGTERM finish the current step; the loop checks ``flag``."""
+    flag = {"sig": None}
+
+    def handler(signum, frame):
+        flag["sig"] = signum
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield flag
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | None = None) -> RunResult:
+    console = console or Console(stderr=True)
+    c = scene.common
+    t0 = time.perf_counter()
+    method = build_method(scene.box, c)
+    smesh = method.fluid.smesh
+    setup = time.perf_counter() - t0
+    params = scene.parameters()
+    params.update(h=smesh.h, dx=smesh.dx, n_dof=method.fluid.n_dof, solver_backend=method.solver.name,
+                  mu=method.fluid.mu, n_particles=len(scene.particles))
+    sim = Simulation(scene.box, scene.particles, method, c.dt)
+    n = c.n_steps()
+    records = []
+    interrupted = False
+    with Writer(out, scene.box, scene.particles, params, mesh=smesh if c.save_fields else None) as w, _graceful() as flag:
+        progress = Progress(
+            TextColumn(f"[bold]{scene.name}"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
+            TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.fields[info]}"),
+            console=console, disable=quiet, transient=False,
+        )
+        with progress:
+            task = progress.add_task("run", total=n, info="")
+            for rec in sim.run(n):
+                sol = rec.solution
+                obs = {
+                    "step_time": rec.step_time,
+                    "min_gap": rec.min_gap,
+                    "constraint_error": sol.constraint_error,
+                    "solve_residual": sol.residual,
+                }
+                w.record(rec, obs)
+                if c.save_fields and rec.step % c.save_fields == 0:
+                    w.field("velocity", rec.step, rec.time, sol.u[smesh.node_map])
+                    w.field("pressure", rec.step, rec.time, sol.p[smesh.node_map])
+                w.flush()
+                records.append({"v": rec.v, "omega": rec.omega, "step_time": rec.step_time,
+                                "constraint_error": sol.constraint_error, "residual": sol.residual,
+                                "theta": rec.particles.theta, "timings": sol.timings, "min_gap": rec.min_gap})
+                speed = float(np.max(np.linalg.norm(rec.v, axis=1))) if len(rec.v) else 0.0
+                progress.update(task, advance=1, info=f"max speed {speed:.4g}  {rec.step_time:.2f} s/step")
+                if flag["sig"] is not None:
+                    interrupted = True
+                    break
+            w.configuration(sim.step_index, sim.time, sim.particles)
+            w.flush()
+    return RunResult(Path(out), len(records), interrupted, records, smesh.h, smesh.dx, setup)
+
+
+def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
+    """Rows of the end-of-run summary of the ``single`` scene."""
+    c = scene.common
+    r0 = result.records[0]
+    e = swim_direction(r0["theta"][0])
+    v = r0["v"][0]
+    speed = float(v @ e)
+    trans = float(v @ np.array([-e[1], e[0]]))
+    U = 0.5 * c.alpha
+    rows = [("R/dx (cells per radius)", f"{c.radius / result.dx:.2f}"),
+            ("speed along theta (step 0)", f"{speed:.6g}"),
+            ("transverse velocity", f"{trans:.3g}" + (f"  ({trans / U:+.2%} of alpha/2)" if U else "")),
+            ("angular velocity", f"{float(r0['omega'][0]):.3g}")]
+    if U:
+        rows.append(("speed / (alpha/2)", f"{speed / U:.5f}"))
+        ref = reference_speed(c.radius, c.alpha, scene.extra.get("boundary", ""))
+        if ref is not None:
+            rows.append(("exact speed in this box", f"{ref:.6g}  (body-fitted FEM, DESIGN §2)"))
+            rows.append(("error against exact", f"{(speed - ref) / ref:+.2%}"))
+        else:
+            rows.append(("error against alpha/2", f"{(speed - U) / U:+.2%}  (unbounded-fluid value; box corrections not tabulated)"))
+    rows += [("constraint error int_B |D(u-u_theta)|^2", f"{float(r0['constraint_error'].sum()):.3e}"),
+             ("relative residual of the solve", f"{r0['residual']:.1e}")]
+    rows += time_rows(result)
+    return rows
+
+
+def time_rows(result: RunResult) -> list[tuple[str, str]]:
+    st = np.array([r["step_time"] for r in result.records])
+    later = st[1:] if len(st) > 1 else st  # step 0 carries the one-off symbolic analysis
+    return [("setup (mesh, fluid operator)", f"{result.setup_time:.2f} s"),
+            ("time per step (median, after step 0)", f"{np.median(later):.3f} s"),
+            ("steps", f"{result.steps}"),
+            ("h (longest edge) / dx", f"{result.h:.4g} / {result.dx:.4g}")]

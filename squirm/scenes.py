@@ -1,0 +1,169 @@
+"""Scene builders: options -> (box, particles, mesh, method).  DESIGN §3, §6.
+
+Every check of the input happens here, before any work, and raises
+``InputError(option, message)``; the CLI turns it into one line on stderr and
+exit code 2.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .fem.cutcell import RULES
+from .fem.fluid import FluidOperator
+from .fem.mesh import PATTERNS, structured_mesh
+from .fem.penalty import EPS_RANGE, PenaltyMethod
+from .fem.solvers import BACKENDS
+from .geometry import Box, Particles
+
+METHODS = ("penalty",)
+BOUNDARIES = ("periodic", "walls")
+
+
+class InputError(ValueError):
+    """Bad input, naming the option."""
+
+    def __init__(self, option: str, message: str):
+        super().__init__(f"{option}: {message}")
+        self.option = option
+
+
+@dataclass
+class Common:
+    """Options every scene shares (DESIGN §6).  Lengths in box units, time in
+    units of box length / velocity unit, viscosity ``mu = 1``."""
+
+    grid: int = 100
+    radius: float = 0.05
+    alpha: float = 1.0
+    eps: float = 1e-3
+    method: str = "penalty"
+    dt: float = 0.005
+    steps: int | None = 10
+    t_end: float | None = None
+    seed: int = 0
+    mesh: str = "diagonal"
+    cut_rule: str = "subcell"
+    subcells: int = 4
+    solver: str = "auto"
+    save_fields: int = 0
+
+    def n_steps(self) -> int:
+        if self.t_end is not None:
+            return max(1, int(math.ceil(self.t_end / self.dt - 1e-9)))
+        return int(self.steps)
+
+
+@dataclass
+class Scene:
+    name: str
+    box: Box
+    particles: Particles
+    common: Common
+    extra: dict = field(default_factory=dict)
+
+    def parameters(self) -> dict:
+        return {"scene": self.name, **asdict(self.common), **self.extra}
+
+
+def check_common(c: Common) -> None:
+    if c.grid < 8:
+        raise InputError("--grid", f"must be >= 8 cells per unit length (got {c.grid})")
+    if not c.radius > 0:
+        raise InputError("--radius", f"must be > 0 (got {c.radius})")
+    lo, hi = EPS_RANGE
+    if not lo <= c.eps <= hi:
+        raise InputError("--eps", f"must be in [{lo:g}, {hi:g}] (got {c.eps:g})")
+    if not c.dt > 0:
+        raise InputError("--dt", f"must be > 0 (got {c.dt:g})")
+    if c.t_end is not None and not c.t_end > 0:
+        raise InputError("--t-end", f"must be > 0 (got {c.t_end:g})")
+    if c.t_end is None and (c.steps is None or c.steps < 1):
+        raise InputError("--steps", f"must be >= 1 (got {c.steps})")
+    if c.method not in METHODS:
+        raise InputError("--method", f"must be one of {', '.join(METHODS)} (got {c.method!r})")
+    if c.mesh not in PATTERNS:
+        raise InputError("--mesh", f"must be one of {', '.join(PATTERNS)} (got {c.mesh!r})")
+    if c.cut_rule not in RULES:
+        raise InputError("--cut-rule", f"must be one of {', '.join(RULES)} (got {c.cut_rule!r})")
+    if not 1 <= c.subcells <= 16:
+        raise InputError("--subcells", f"must be in [1, 16] (got {c.subcells})")
+    if c.solver not in BACKENDS:
+        raise InputError("--solver", f"must be one of {', '.join(BACKENDS)} (got {c.solver!r})")
+    if c.save_fields < 0:
+        raise InputError("--save-fields", f"must be >= 0 (got {c.save_fields})")
+    cells = 2 * c.radius * c.grid
+    if cells < 4:
+        raise InputError("--radius", f"a diameter spans {cells:.1f} cells; at least 4 are needed (raise --grid)")
+    if cells < 8:
+        warnings.warn(
+            f"a diameter spans only {cells:.1f} cells (< 8): expect speed errors of tens of percent "
+            "with the penalty method (measured +31% at 10 cells, see README 'Accuracy')",
+            stacklevel=2,
+        )
+
+
+def check_placement(box: Box, P: Particles, h: float) -> None:
+    """Every centre inside the box; with walls, every gap to a wall at least ``h``."""
+    x = P.x
+    for axis, L, name in ((0, box.Lx, "x"), (1, box.Ly, "y")):
+        bad = np.nonzero((x[:, axis] < 0) | (x[:, axis] > L))[0]
+        if bad.size:
+            raise InputError("--position", f"particle {bad[0]} has {name} = {x[bad[0], axis]:g} outside [0, {L:g}]")
+    wg = box.wall_gaps(x, P.R)
+    if wg.size and wg.min() < h - 1e-12:
+        i = int(np.argmin(wg.min(axis=1)))
+        raise InputError("--position", f"particle {i} is {wg[i].min():.4g} from a wall; the minimum gap is h = {h:.4g}")
+
+
+def build_method(box: Box, c: Common):
+    """Mesh, constant operator and the solver of ``c.method`` for ``box``."""
+    smesh = structured_mesh(box, c.grid, c.mesh)
+    fluid = FluidOperator(smesh)
+    if c.method == "penalty":
+        return PenaltyMethod(fluid, eps=c.eps, rule=c.cut_rule, m=c.subcells, solver=c.solver)
+    raise InputError("--method", f"unknown method {c.method!r}")  # pragma: no cover - checked earlier
+
+
+def mesh_size(box: Box, c: Common) -> float:
+    """``h`` (longest element edge) of the mesh ``c`` would build, without building it."""
+    dx, dy = box.Lx / max(1, round(c.grid * box.Lx)), box.Ly / max(1, round(c.grid * box.Ly))
+    return math.hypot(dx, dy) if c.mesh == "diagonal" else max(dx, dy, 0.5 * math.hypot(dx, dy))
+
+
+def single(c: Common, position: tuple[float, float] | None = None, theta: float = 0.0,
+           boundary: str = "periodic") -> Scene:
+    """One squirmer at ``position`` (default the centre) with orientation ``theta``."""
+    check_common(c)
+    if boundary not in BOUNDARIES:
+        raise InputError("--boundary", f"must be one of {', '.join(BOUNDARIES)} (got {boundary!r})")
+    per = (True, True) if boundary == "periodic" else (False, False)
+    box = Box(1.0, 1.0, per)
+    pos = (0.5, 0.5) if position is None else position
+    P = Particles([pos], theta, c.alpha, c.radius)
+    check_placement(box, P, mesh_size(box, c))
+    return Scene("single", box, P, c, {"boundary": boundary, "theta0": theta, "position0": list(pos)})
+
+
+def output_path(path: Path, overwrite: bool) -> Path:
+    """Check an output file can be written, before any work."""
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise InputError("--out", f"{path} exists (use --overwrite)")
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError("--out", f"cannot create directory {parent}: {e.strerror}") from None
+    probe = parent / f".{path.name}.probe"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise InputError("--out", f"cannot write in {parent}: {e.strerror}") from None
+    return path
