@@ -100,6 +100,31 @@ def run_single(
         raise typer.Exit(130)
 
 
+@app.command("plot")
+def plot_cmd(
+    file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],
+    kind: Annotated[str, typer.Option(help="field, trajectories or all.")] = "all",
+    step: Annotated[int, typer.Option(help="Index of the field snapshot (-1: the last).")] = -1,
+    out_dir: Annotated[Optional[Path], typer.Option("--out", help="Directory for the figures (default: beside FILE).")] = None,
+    fmt: Annotated[str, typer.Option("--format", help="png or pdf.")] = "png",
+):
+    """Draw figures of a run (PNG by default)."""
+    from .plot import KINDS, plot_file
+
+    if not file.exists():
+        raise InputError("FILE", f"{file} does not exist")
+    if kind not in KINDS:
+        raise InputError("--kind", f"must be one of {', '.join(KINDS)} (got {kind!r})")
+    if fmt not in ("png", "pdf"):
+        raise InputError("--format", f"must be png or pdf (got {fmt!r})")
+    try:
+        made = plot_file(file, kind, out_dir, step, fmt)
+    except ValueError as e:
+        raise InputError("--kind", str(e)) from None
+    for p in made:
+        out.print(str(p), markup=False)
+
+
 @app.command("version")
 def version():
     """Print the version."""

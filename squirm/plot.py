@@ -1,0 +1,99 @@
+"""Figures with matplotlib on the Agg backend (no screen needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.tri as mtri  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from .io import read  # noqa: E402
+
+KINDS = ("field", "trajectories", "all")
+
+
+def _caption(d: dict) -> str:
+    p = d["parameters"]
+    return (f"{p.get('scene', '?')}: grid {p.get('grid')}, R = {p.get('radius')}, alpha = {p.get('alpha')}, "
+            f"eps = {p.get('eps')}, method {p.get('method')}, dt = {p.get('dt')}")
+
+
+def _particles(ax, x, theta, R, edges):
+    for (cx, cy), th in zip(x, theta):
+        for sx in (-edges[0], 0.0, edges[0]):
+            for sy in (-edges[1], 0.0, edges[1]):
+                ax.add_patch(Circle((cx + sx, cy + sy), R, fill=False, color="k", lw=0.8))
+                ax.plot([cx + sx, cx + sx + R * np.cos(th)], [cy + sy, cy + sy + R * np.sin(th)], "k-", lw=0.8)
+
+
+def field(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
+    """Speed colour map and velocity arrows at saved field snapshot ``k`` (paper Fig. 2)."""
+    if "velocity" not in d["fields"]:
+        raise ValueError("no field snapshots in this file (run with --save-fields N)")
+    fv = d["fields"]["velocity"]
+    u = fv["value"][k]
+    step = int(fv["step"][k])
+    m = d["mesh"]
+    nodes, tris = m["nodes"], m["triangles"]
+    tri = mtri.Triangulation(nodes[:, 0], nodes[:, 1], tris)
+    speed = np.hypot(u[:, 0], u[:, 1])
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    tc = ax.tripcolor(tri, speed, shading="gouraud", cmap="viridis")
+    fig.colorbar(tc, ax=ax, label="|u| [velocity units]")
+    Lx, Ly = d["box"]["edges"]
+    gx, gy = np.meshgrid(np.linspace(0, Lx, 32)[1:-1], np.linspace(0, Ly, 32)[1:-1])
+    ux = mtri.LinearTriInterpolator(tri, u[:, 0])(gx, gy)
+    uy = mtri.LinearTriInterpolator(tri, u[:, 1])(gx, gy)
+    nrm = np.hypot(ux, uy) + 1e-300
+    ax.quiver(gx, gy, ux / nrm, uy / nrm, color="w", width=0.003, scale=40)  # directions; |u| in colour
+    pos = d["position"]
+    i = int(np.searchsorted(pos["step"], step))
+    _particles(ax, pos["value"][i], d["orientation"]["value"][i], float(d["radius"][0]), d["box"]["edges"])
+    ax.set_xlim(0, d["box"]["edges"][0])
+    ax.set_ylim(0, d["box"]["edges"][1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [box units]")
+    ax.set_ylabel("y [box units]")
+    ax.set_title(f"velocity at step {step}, t = {fv['time'][k]:.4g}\n{_caption(d)}", fontsize=8)
+    path = out / f"field_{step:06d}.{fmt}"
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def trajectories(d: dict, out: Path, n_max: int = 15, fmt: str = "png") -> Path:
+    """Unwrapped centre trajectories of up to ``n_max`` particles (paper Figs. 7, 12)."""
+    pos, img = d["position"]["value"], d["image"]["value"]
+    X = pos + img * d["box"]["edges"]
+    fig, ax = plt.subplots(figsize=(5.6, 5.6))
+    for i in range(min(n_max, X.shape[1])):
+        ax.plot(X[:, i, 0], X[:, i, 1], "-", lw=1)
+        ax.plot(X[0, i, 0], X[0, i, 1], "o", ms=3, color="k")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [box units]")
+    ax.set_ylabel("y [box units]")
+    ax.set_title(f"trajectories, t in [0, {d['position']['time'][-1]:.4g}]\n{_caption(d)}", fontsize=8)
+    path = out / f"trajectories.{fmt}"
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def plot_file(path: str | Path, kind: str = "all", out: str | Path | None = None, step: int = -1,
+              fmt: str = "png") -> list[Path]:
+    d = read(path)
+    out = Path(out) if out is not None else Path(path).parent
+    out.mkdir(parents=True, exist_ok=True)
+    made = []
+    if kind in ("field", "all") and "velocity" in d["fields"]:
+        made.append(field(d, out, step, fmt))
+    elif kind == "field":
+        raise ValueError("no field snapshots in this file (run with --save-fields N)")
+    if kind in ("trajectories", "all"):
+        made.append(trajectories(d, out, fmt=fmt))
+    return made
