@@ -134,7 +134,7 @@ class PenaltyMethod:
         f11[:, :N_VEL] = f
         C, fc, Kbb_inv, Kbr = condense(K, f11)
         data = F.data + F.scatter(elems, C - F.C_loc[et])
-        rhs = np.bincount(F.edofs[elems].ravel(), weights=fc.ravel(), minlength=F.n_dof)
+        rhs = np.bincount(F.edofs[elems].ravel(), weights=fc.ravel(), minlength=F.n_dof).astype(float)
         A, b = F.apply_constraints(data, rhs)
         tm["assembly"] = time.perf_counter() - t0
 

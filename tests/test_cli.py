@@ -1,0 +1,61 @@
+"""The command line: a real run, and one-line errors with exit code 2 for bad input."""
+
+import subprocess
+import sys
+
+import pytest
+
+from squirm.cli import main
+from squirm.io import read
+
+
+def test_run_single_writes_a_file_and_prints_the_error(tmp_path, capsys):
+    out = tmp_path / "s.h5"
+    rc = main(["run", "single", "--grid", "40", "--radius", "0.1", "--steps", "2", "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "error against exact" in text and "speed / (alpha/2)" in text
+    assert len(read(out)["velocity"]["step"]) == 2
+    # refuses to overwrite
+    assert main(["run", "single", "--grid", "40", "--radius", "0.1", "--steps", "1", "--out", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["--radius", "-0.1"], "--radius"),
+        (["--radius", "0.01", "--grid", "100"], "--radius"),  # 2 cells across a diameter
+        (["--eps", "1"], "--eps"),
+        (["--eps", "1e-12"], "--eps"),
+        (["--dt", "0"], "--dt"),
+        (["--grid", "4"], "--grid"),
+        (["--position", "1.5,0.5"], "--position"),
+        (["--position", "abc"], "--position"),
+        (["--boundary", "walls", "--position", "0.5,0.105"], "--position"),  # closer than h to a wall
+        (["--method", "magic"], "--method"),
+        (["--grid", "ten"], "--grid"),
+    ],
+)
+def test_bad_input_is_one_line_naming_the_option(tmp_path, capsys, args, option):
+    rc = main(["run", "single", "--grid", "40", "--radius", "0.1", "--out", str(tmp_path / "x.h5"), *args])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and option in err and "Traceback" not in err
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_few_cells_per_diameter_warns(tmp_path, capsys):
+    rc = main(["run", "single", "--grid", "30", "--radius", "0.1", "--steps", "1", "--quiet",
+               "--out", str(tmp_path / "w.h5")])
+    assert rc == 0
+    assert "warning" in capsys.readouterr().err
+
+
+def test_console_script_help_lists_units():
+    r = subprocess.run([sys.executable, "-m", "squirm", "run", "single", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0
+    for opt in ("--grid", "--radius", "--alpha", "--theta", "--eps", "--dt", "--steps", "--t-end", "--boundary",
+                "--method", "--out", "--overwrite", "--quiet", "--seed", "--position"):
+        assert opt in r.stdout
+    assert "[radians]" in r.stdout and "[box units]" in r.stdout
