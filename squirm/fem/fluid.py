@@ -101,13 +101,15 @@ class FluidOperator:
         rows = np.repeat(ed, 9, axis=1).ravel()
         cols = np.tile(ed, (1, 9)).ravel()
         n = self.n_dof
-        keys = np.unique(rows * n + cols)
-        self.indices = (keys % n).astype(np.int32)
-        counts = np.bincount(keys // n, minlength=n)
-        self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        self._keys = keys
-        self.elem_idx = np.searchsorted(keys, rows * n + cols).astype(np.int32).reshape(-1, 81)
-        self.nnz = len(keys)
+        # scipy's COO -> CSR sums duplicates in C; ones keep every entry (no explicit zeros)
+        S = sp.coo_matrix((np.ones(len(rows), dtype=np.float32), (rows, cols)), shape=(n, n)).tocsr()
+        S.sum_duplicates()
+        self.indices = S.indices.astype(np.int32)
+        self.indptr = S.indptr.astype(np.int32)
+        self.nnz = len(self.indices)
+        r = np.repeat(np.arange(n, dtype=np.int64), np.diff(self.indptr))
+        self._keys = r * n + self.indices
+        self.elem_idx = np.searchsorted(self._keys, rows * n + cols).astype(np.int32).reshape(-1, 81)
 
     def lookup(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Positions in the data array of entries (rows, cols); -1 if not in the pattern."""

@@ -126,6 +126,8 @@ class PenaltyMethod:
         tm = {}
         t0 = time.perf_counter()
         pts = self.points(particles)
+        tm["quadrature"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         elems, M, f = self.particle_term(pts)
         et = F.smesh.etype[elems]
         K = F.K_loc[et].copy()
@@ -140,6 +142,8 @@ class PenaltyMethod:
 
         t0 = time.perf_counter()
         self.solver.factorize(A)
+        tm["factorize"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         x = self.solver.solve(b)
         tm["solve"] = time.perf_counter() - t0
 
