@@ -21,7 +21,7 @@ from .fem.penalty import EPS_RANGE, PenaltyMethod
 from .fem.solvers import BACKENDS
 from .geometry import Box, Particles
 
-METHODS = ("penalty",)
+METHODS = ("penalty", "cutfem")
 BOUNDARIES = ("periodic", "walls")
 
 
@@ -127,6 +127,10 @@ def build_method(box: Box, c: Common):
     fluid = FluidOperator(smesh)
     if c.method == "penalty":
         return PenaltyMethod(fluid, eps=c.eps, rule=c.cut_rule, m=c.subcells, solver=c.solver)
+    if c.method == "cutfem":
+        from .fem.cutfem import CutFEMMethod
+
+        return CutFEMMethod(fluid, m=c.subcells, solver=c.solver)
     raise InputError("--method", f"unknown method {c.method!r}")  # pragma: no cover - checked earlier
 
 

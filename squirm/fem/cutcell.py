@@ -37,6 +37,8 @@ class DiskQuadrature:
     w: np.ndarray
     x: np.ndarray
     centre: np.ndarray  # (nq, 2): image centre, so x - centre is the true offset
+    inside: np.ndarray | None = None  # elements inside the disk (subcell rule)
+    cut: np.ndarray | None = None  # elements cut by the circle (subcell rule)
 
 
 @lru_cache(maxsize=8)
@@ -139,6 +141,7 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
     if rule not in RULES:
         raise ValueError(f"unknown cut-cell rule {rule!r}")
     parts = []
+    inside_all, cut_all = [], []
     for ci in _images(smesh, np.asarray(c, dtype=float), R):
         cand = smesh.cells_in_box(ci - R, ci + R)
         if cand.size == 0:
@@ -165,6 +168,8 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         elem_i = np.repeat(ei, len(QUAD4_W))
         # cut elements: linear level set on m^2 sub-triangles
         ec = cand[~inside]
+        inside_all.append(ei)
+        cut_all.append(ec)
         Vc = V[~inside]
         sub = _subtriangles(m)  # (ns, 3, 3)
         ns = sub.shape[0]
@@ -180,9 +185,11 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         w = np.concatenate([w_i, w_c])
         x = np.einsum("qj,qjd->qd", lam, V_all[elem])
         parts.append((elem, lam, w, x, ci))
+    ids = lambda lst: np.concatenate(lst) if lst else np.zeros(0, dtype=np.int64)  # noqa: E731
     if not parts:
         z = np.zeros(0)
-        return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)))
+        return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)),
+                              ids(inside_all), ids(cut_all))
     elem = np.concatenate([p[0] for p in parts])
     return DiskQuadrature(
         elem,
@@ -190,4 +197,6 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         np.concatenate([p[2] for p in parts]),
         np.concatenate([p[3] for p in parts]),
         np.concatenate([np.broadcast_to(p[4], (len(p[0]), 2)) for p in parts]),
+        ids(inside_all),
+        ids(cut_all),
     )

@@ -1,0 +1,275 @@
+"""Cut finite elements with Nitsche's method: the fluid only outside the disks.
+
+Unknowns: the mini-element velocity and pressure on the elements that meet the
+fluid ``Omega_f = Omega minus the disks`` (cut elements carry no bubble), and the
+rigid velocities ``V_i = (v_i, omega_i)``.  With ``U_i(x) = v_i + omega_i e_z x r``,
+``n`` the normal of ``Omega_f`` on ``Gamma_i`` (into the particle) and the slip
+``u_s``, find ``(u, p, V)`` such that for all ``(w, q, W)``::
+
+    2 mu (D u, D w)_f - (p, div w)_f - (q, div u)_f
+      - <2 mu D(u) n - p n, w - W_i>_Gamma - <2 mu D(w) n - q n, u - U_i>_Gamma
+      + (gamma_N mu / h) <u - U_i, w - W_i>_Gamma
+      + gamma_u mu h sum_F int_F [d_n u].[d_n w] - (gamma_p h^3 / mu) sum_F int_F [d_n p][d_n q]
+    = - <2 mu D(w) n - q n, u_s>_Gamma + (gamma_N mu / h) <u_s, w - W_i>_Gamma
+
+(symmetric Nitsche; Burman & Hansbo 2014 for Stokes).  The test functions ``W``
+make the particles force- and torque-free (paper eq. 3): the consistency term
+``-<sigma n, w - W>`` is the integration by parts of eq. (2) with
+``int_Gamma sigma n . W = 0``.  The ghost penalties act on the faces of cut
+elements and keep the system well conditioned however the circle cuts the grid.
+Volume integrals over ``T ∩ Omega_f`` are ``int_T - int_{T∩B}`` (sub-cell rule of
+``cutcell.py``); interface integrals use the exact arcs of ``arcs.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..geometry import Particles
+from ..squirmer import slip
+from .arcs import circle_quadrature
+from .cutcell import disk_quadrature
+from .faces import interior_faces
+from .fluid import R_IDX, FluidOperator, local_saddle
+from .mini import N_VEL, basis_at
+from .penalty import FlowSolution
+from .solvers import make_solver
+
+P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
+
+
+class CutFEMMethod:
+    """Nitsche cut-FEM solver (see module docstring)."""
+
+    name = "cutfem"
+
+    def __init__(self, fluid: FluidOperator, gamma_n: float = 20.0, gamma_u: float = 0.1, gamma_p: float = 0.1,
+                 m: int = 4, n_gauss: int = 4, solver: str = "auto", bubble_stab: bool = True):
+        self.fluid = fluid
+        self.gamma_n, self.gamma_u, self.gamma_p = gamma_n, gamma_u, gamma_p
+        self.m, self.n_gauss = m, n_gauss
+        self.bubble_stab = bubble_stab
+        self.h = fluid.smesh.dx
+        self.faces = interior_faces(fluid.smesh, fluid.G)
+        self.solver_name = solver
+        self.solver = None
+        self._pattern = None
+
+    # -- geometry ----------------------------------------------------------
+    def _cut_geometry(self, particles: Particles):
+        F = self.fluid
+        R = particles.R
+        disks, arcs = [], []
+        inside, cut = [], []
+        for i, c in enumerate(particles.x):
+            q = disk_quadrature(F.smesh, F.V, F.area, c, R, "subcell", self.m)
+            a = circle_quadrature(F.smesh, F.V, F.G, c, R, self.n_gauss)
+            disks.append(q)
+            arcs.append(a)
+            inside.append(q.inside)
+            cut.append(q.cut)
+        inside = np.unique(np.concatenate(inside)) if inside else np.zeros(0, dtype=np.int64)
+        cut = np.unique(np.concatenate(cut)) if cut else np.zeros(0, dtype=np.int64)
+        return disks, arcs, inside, cut
+
+    # -- assembly ----------------------------------------------------------
+    def _fluid_part_of_cut_elements(self, disks, cut):
+        """Local 11x11 fluid matrices of cut elements over ``T ∩ Omega_f``."""
+        F = self.fluid
+        mu = F.mu
+        et = F.smesh.etype[cut]
+        K = F.K_loc[et].copy()
+        elem = np.concatenate([q.elem for q in disks]) if disks else np.zeros(0, dtype=np.int64)
+        if elem.size:
+            lam = np.concatenate([q.lam for q in disks])
+            w = np.concatenate([q.w for q in disks])
+            sel = np.isin(elem, cut)
+            elem, lam, w = elem[sel], lam[sel], w[sel]
+            _, D, div = basis_at(lam, F.G[elem])
+            wD = D * w[:, None, None]
+            A = 2 * mu * np.einsum("qki,qli->qkl", wD, D)
+            B = np.einsum("q,qa,qk->qak", w, lam, div)
+            loc = np.searchsorted(cut, elem)
+            Kin = local_saddle(A, B)
+            Ksub = np.zeros_like(K)
+            np.add.at(Ksub, loc, Kin)
+            K -= Ksub
+        return K
+
+    def _nitsche(self, particles: Particles, arcs, n_fluid: int):
+        """COO triplets of the interface terms and their load."""
+        F = self.fluid
+        mu, h, gN = F.mu, self.h, self.gamma_n
+        rows, cols, vals = [], [], []
+        rhs_idx, rhs_val = [], []
+        nr = F.nr
+        for i, a in enumerate(arcs):
+            if len(a.w) == 0:
+                continue
+            phi, D, _ = basis_at(a.lam, F.G[a.elem])
+            n = -a.r / particles.R  # normal of Omega_f, into the particle
+            # (D(phi) n): D stored as (xx, yy, sqrt2 xy)
+            Dxy = D[:, :, 2] / np.sqrt(2.0)
+            Dn = np.stack([D[:, :, 0] * n[:, None, 0] + Dxy * n[:, None, 1],
+                           Dxy * n[:, None, 0] + D[:, :, 1] * n[:, None, 1]], axis=-1)  # (nq, 8, 2)
+            nq = len(a.w)
+            # local DOFs: 6 P1 velocity, 3 pressure, 3 rigid
+            T = np.zeros((nq, 12, 2))
+            S = np.zeros((nq, 12, 2))
+            T[:, :6] = phi[:, P1]
+            S[:, :6] = 2 * mu * Dn[:, P1]
+            S[:, 6:9] = -a.lam[:, :, None] * n[:, None, :]
+            T[:, 9, 0] = -1.0
+            T[:, 10, 1] = -1.0
+            T[:, 11, 0] = a.r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
+            T[:, 11, 1] = -a.r[:, 0]
+            w = a.w
+            M = -np.einsum("qki,qli->qkl", S, T) - np.einsum("qki,qli->qkl", T, S) + (gN * mu / h) * np.einsum(
+                "qki,qli->qkl", T, T)
+            M *= w[:, None, None]
+            us = slip(a.phi, particles.theta[i], particles.alpha[i])
+            f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
+            g = np.concatenate([F.edofs[a.elem], np.broadcast_to(n_fluid + 3 * i + np.arange(3), (nq, 3))], axis=1)
+            rows.append(np.repeat(g, 12, axis=1).ravel())
+            cols.append(np.tile(g, (1, 12)).ravel())
+            vals.append(M.reshape(-1))
+            rhs_idx.append(g.ravel())
+            rhs_val.append(f.ravel())
+        cat = lambda lst, dt=float: np.concatenate(lst) if lst else np.zeros(0, dtype=dt)  # noqa: E731
+        return cat(rows, np.int64), cat(cols, np.int64), cat(vals), cat(rhs_idx, np.int64), cat(rhs_val)
+
+    def _ghost(self, cut, inside):
+        """COO triplets of the velocity and pressure ghost penalties on faces of cut elements."""
+        F, fc = self.fluid, self.faces
+        mu, h = F.mu, self.h
+        fid = fc.touching(cut)
+        if inside.size:
+            bad = np.isin(fc.elems[fid], inside).any(axis=1)
+            fid = fid[~bad]
+        c = fc.coef[fid]
+        L = fc.length[fid]
+        cc = np.einsum("fk,fl->fkl", c, c) * L[:, None, None]
+        nodes = fc.nodes[fid]
+        nr = F.nr
+        rows, cols, vals = [], [], []
+        for off, scale in ((0, self.gamma_u * mu * h), (nr, self.gamma_u * mu * h), (2 * nr, -self.gamma_p * h**3 / mu)):
+            g = nodes + off
+            rows.append(np.repeat(g, 6, axis=1).ravel())
+            cols.append(np.tile(g, (1, 6)).ravel())
+            vals.append(scale * cc.reshape(-1))
+        return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+    # -- solve -------------------------------------------------------------
+    def solve(self, particles: Particles) -> FlowSolution:
+        F = self.fluid
+        tm = {}
+        t0 = time.perf_counter()
+        n = len(particles)
+        nf = F.n_dof
+        N = nf + 3 * n
+        disks, arcs, inside, cut = self._cut_geometry(particles)
+        tm["quadrature"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        et = F.smesh.etype
+        Kcut = self._fluid_part_of_cut_elements(disks, cut)
+        Ccut = Kcut[:, R_IDX[:, None], R_IDX]  # no bubble on cut elements ...
+        if self.bubble_stab:  # ... but the pressure stabilisation its condensation gives on the whole element
+            Ccut = Ccut + (F.C_loc[et[cut]] - F.K_loc[et[cut]][:, R_IDX[:, None], R_IDX])
+        elems = np.concatenate([inside, cut])
+        delta = np.concatenate([-F.C_loc[et[inside]], Ccut - F.C_loc[et[cut]]])
+        data = F.data + F.scatter(elems, delta)
+        A = sp.csr_matrix((data, F.indices, F.indptr), shape=(nf, nf))
+        r1, c1, v1, ri, rv = self._nitsche(particles, arcs, nf)
+        r2, c2, v2 = self._ghost(cut, inside)
+        extra = sp.coo_matrix((np.concatenate([v1, v2]), (np.concatenate([r1, r2]), np.concatenate([c1, c2]))),
+                              shape=(N, N)).tocsr()
+        A = (sp.block_diag([A, sp.csr_matrix((3 * n, 3 * n))], format="csr") + extra).tocsr()
+        b = np.bincount(ri, weights=rv, minlength=N).astype(float)
+        # constraints: walls, inactive DOFs, gauge pins at active nodes
+        active_el = np.ones(F.smesh.n_elements, dtype=bool)
+        active_el[inside] = False
+        nr = F.nr
+        act_node = np.zeros(nr, dtype=bool)
+        act_node[F.edofs[active_el, :3].ravel()] = True
+        # an active node away from cut elements, for the pins
+        clean = act_node.copy()
+        clean[F.edofs[cut, :3].ravel()] = False
+        pin = int(np.argmax(clean)) if clean.any() else int(np.argmax(act_node))
+        cons = F.constraints
+        fixed = list(cons.dofs[cons.dofs < 2 * nr]) if not cons.gauge_velocity else []
+        fixed_vals = list(cons.values[cons.dofs < 2 * nr]) if not cons.gauge_velocity else []
+        if cons.gauge_velocity:
+            fixed += [pin, nr + pin]
+            fixed_vals += [0.0, 0.0]
+        fixed += [2 * nr + pin]
+        fixed_vals += [0.0]
+        inact = np.nonzero(~act_node)[0]
+        fixed = np.concatenate([np.array(fixed, dtype=np.int64), inact, nr + inact, 2 * nr + inact])
+        fixed_vals = np.concatenate([np.array(fixed_vals), np.zeros(3 * len(inact))])
+        fixed, first = np.unique(fixed, return_index=True)
+        fixed_vals = fixed_vals[first]
+        g = np.zeros(N)
+        g[fixed] = fixed_vals
+        full_A, full_b = A, b
+        b = b - A @ g
+        keep = np.ones(N)
+        keep[fixed] = 0.0
+        Dk = sp.diags(keep)
+        A = (Dk @ A @ Dk + sp.diags(1.0 - keep)).tocsr()
+        A.sort_indices()
+        b[fixed] = fixed_vals
+        tm["assembly"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        if self.solver is None or self._pattern is None or not (
+                self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
+                and np.array_equal(self._pattern[1], A.indices)):
+            self.solver = make_solver(self.solver_name, A.indptr, A.indices, N)
+            self._pattern = (A.indptr.copy(), A.indices.copy())
+        self.solver.factorize(A.data)
+        tm["factorize"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        x = self.solver.solve(b)
+        tm["solve"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        residual = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), 1e-300))
+        reaction = (full_A @ x - full_b)[fixed]
+        xr = x[F.edofs]
+        u_b = -np.einsum("eij,ejk,ek->ei", F.Kbb_inv_loc[et], F.Kbr_loc[et], xr)
+        u_b[elems] = 0.0
+        u = np.stack([x[:nr], x[nr:2 * nr]], axis=1)
+        p = x[2 * nr:nf].copy()
+        V = x[nf:].reshape(n, 3) if n else np.zeros((0, 3))
+        v, omega = V[:, :2].copy(), V[:, 2].copy()
+        if F.constraints.gauge_velocity:
+            mean = self._fluid_integral(u, u_b, disks, active_el, cut)
+            mean = (mean + np.pi * particles.R**2 * v.sum(axis=0)) / F.smesh.box.area
+            u -= mean
+            v -= mean
+        tm["velocities"] = time.perf_counter() - t0
+        err = np.zeros(n)  # the squirming constraint is exact in the unknowns
+        sol = FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
+        sol.active_nodes = act_node
+        return sol
+
+    def _fluid_integral(self, u, u_b, disks, active_el, cut):
+        """``int_{Omega_f} u_h``: whole active elements minus the disk parts of cut ones."""
+        F = self.fluid
+        red = F.edofs[:, :3]
+        el = np.nonzero(active_el)[0]
+        tot = np.array([(F.area[el] / 3) @ u[red[el], d].sum(axis=1) for d in range(2)])
+        tot += 0.45 * (F.area @ u_b)
+        for q in disks:
+            sel = np.isin(q.elem, cut)
+            if not sel.any():
+                continue
+            e, lam, w = q.elem[sel], q.lam[sel], q.w[sel]
+            U = np.concatenate([u[red[e], 0], u[red[e], 1]], axis=1)  # P1 only on cut elements
+            ux = np.einsum("qk,qk->q", lam, U[:, :3])
+            uy = np.einsum("qk,qk->q", lam, U[:, 3:])
+            tot -= np.array([w @ ux, w @ uy])
+        return tot
