@@ -1,15 +1,16 @@
 """Cut finite elements with Nitsche's method: the fluid only outside the disks.
 
-Unknowns: the mini-element velocity and pressure on the elements that meet the
-fluid ``Omega_f = Omega minus the disks`` (cut elements carry no bubble), and the
-rigid velocities ``V_i = (v_i, omega_i)``.  With ``U_i(x) = v_i + omega_i e_z x r``,
+Unknowns: the velocity and pressure (Taylor-Hood P2/P1, or the mini element,
+whose cut elements carry no bubble) on the elements that meet the fluid
+``Omega_f = Omega minus the disks``, and the rigid velocities ``V_i = (v_i, omega_i)``.  With ``U_i(x) = v_i + omega_i e_z x r``,
 ``n`` the normal of ``Omega_f`` on ``Gamma_i`` (into the particle) and the slip
 ``u_s``, find ``(u, p, V)`` such that for all ``(w, q, W)``::
 
     2 mu (D u, D w)_f - (p, div w)_f - (q, div u)_f
       - <2 mu D(u) n - p n, w - W_i>_Gamma - <2 mu D(w) n - q n, u - U_i>_Gamma
       + (gamma_N mu / h) <u - U_i, w - W_i>_Gamma
-      + gamma_u mu h sum_F int_F [d_n u].[d_n w] - (gamma_p h^3 / mu) sum_F int_F [d_n p][d_n q]
+      + gamma_u mu sum_F (h int_F [d_n u].[d_n w] + h^3 int_F [d_nn u].[d_nn w] (P2))
+      - (gamma_p h^3 / mu) sum_F int_F [d_n p][d_n q]
     = - <2 mu D(w) n - q n, u_s>_Gamma + (gamma_N mu / h) <u_s, w - W_i>_Gamma
 
 (symmetric Nitsche; Burman & Hansbo 2014 for Stokes).  The test functions ``W``
@@ -32,9 +33,9 @@ from ..geometry import Particles
 from ..squirmer import slip
 from .arcs import circle_quadrature
 from .cutcell import disk_quadrature
-from .faces import interior_faces
+from . import mini, p2
+from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
-from .mini import N_VEL, basis_at
 from .penalty import FlowSolution
 from .solvers import make_solver
 
@@ -53,7 +54,16 @@ class CutFEMMethod:
         self.m, self.n_gauss = m, n_gauss
         self.bubble_stab = bubble_stab
         self.h = fluid.smesh.dx
-        self.faces = interior_faces(fluid.smesh, fluid.G)
+        self.p2 = fluid.element == "p2"
+        self.basis_at = p2.basis_at if self.p2 else mini.basis_at
+        self.vel_loc = np.arange(12) if self.p2 else P1  # velocity DOFs kept on cut elements
+        self.faces = interior_faces(fluid.smesh)
+        red_t = fluid.smesh.node_map[fluid.smesh.t].T
+        self.p_stencil = p1_jumps(self.faces, fluid.G, red_t)
+        if self.p2:
+            self.u_stencil = p2_jumps(self.faces, fluid.G, fluid.edofs[:, :6])
+        else:
+            self.u_stencil = self.p_stencil
         self.solver_name = solver
         self.solver = None
         self._pattern = None
@@ -88,7 +98,7 @@ class CutFEMMethod:
             w = np.concatenate([q.w for q in disks])
             sel = np.isin(elem, cut)
             elem, lam, w = elem[sel], lam[sel], w[sel]
-            _, D, div = basis_at(lam, F.G[elem])
+            _, D, div = self.basis_at(lam, F.G[elem])
             wD = D * w[:, None, None]
             A = 2 * mu * np.einsum("qki,qli->qkl", wD, D)
             B = np.einsum("q,qa,qk->qak", w, lam, div)
@@ -109,23 +119,25 @@ class CutFEMMethod:
         for i, a in enumerate(arcs):
             if len(a.w) == 0:
                 continue
-            phi, D, _ = basis_at(a.lam, F.G[a.elem])
+            phi, D, _ = self.basis_at(a.lam, F.G[a.elem])
             n = -a.r / particles.R  # normal of Omega_f, into the particle
             # (D(phi) n): D stored as (xx, yy, sqrt2 xy)
             Dxy = D[:, :, 2] / np.sqrt(2.0)
             Dn = np.stack([D[:, :, 0] * n[:, None, 0] + Dxy * n[:, None, 1],
                            Dxy * n[:, None, 0] + D[:, :, 1] * n[:, None, 1]], axis=-1)  # (nq, 8, 2)
             nq = len(a.w)
-            # local DOFs: 6 P1 velocity, 3 pressure, 3 rigid
-            T = np.zeros((nq, 12, 2))
-            S = np.zeros((nq, 12, 2))
-            T[:, :6] = phi[:, P1]
-            S[:, :6] = 2 * mu * Dn[:, P1]
-            S[:, 6:9] = -a.lam[:, :, None] * n[:, None, :]
-            T[:, 9, 0] = -1.0
-            T[:, 10, 1] = -1.0
-            T[:, 11, 0] = a.r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
-            T[:, 11, 1] = -a.r[:, 0]
+            # local DOFs: velocity (6 P1 or 12 P2), 3 pressure, 3 rigid
+            kv = len(self.vel_loc)
+            nl = kv + 6
+            T = np.zeros((nq, nl, 2))
+            S = np.zeros((nq, nl, 2))
+            T[:, :kv] = phi[:, self.vel_loc]
+            S[:, :kv] = 2 * mu * Dn[:, self.vel_loc]
+            S[:, kv:kv + 3] = -a.lam[:, :, None] * n[:, None, :]
+            T[:, kv + 3, 0] = -1.0
+            T[:, kv + 4, 1] = -1.0
+            T[:, kv + 5, 0] = a.r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
+            T[:, kv + 5, 1] = -a.r[:, 0]
             w = a.w
             M = -np.einsum("qki,qli->qkl", S, T) - np.einsum("qki,qli->qkl", T, S) + (gN * mu / h) * np.einsum(
                 "qki,qli->qkl", T, T)
@@ -133,8 +145,8 @@ class CutFEMMethod:
             us = slip(a.phi, particles.theta[i], particles.alpha[i])
             f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
             g = np.concatenate([F.edofs[a.elem], np.broadcast_to(n_fluid + 3 * i + np.arange(3), (nq, 3))], axis=1)
-            rows.append(np.repeat(g, 12, axis=1).ravel())
-            cols.append(np.tile(g, (1, 12)).ravel())
+            rows.append(np.repeat(g, nl, axis=1).ravel())
+            cols.append(np.tile(g, (1, nl)).ravel())
             vals.append(M.reshape(-1))
             rhs_idx.append(g.ravel())
             rhs_val.append(f.ravel())
@@ -149,17 +161,29 @@ class CutFEMMethod:
         if inside.size:
             bad = np.isin(fc.elems[fid], inside).any(axis=1)
             fid = fid[~bad]
-        c = fc.coef[fid]
         L = fc.length[fid]
-        cc = np.einsum("fk,fl->fkl", c, c) * L[:, None, None]
-        nodes = fc.nodes[fid]
-        nr = F.nr
+        nv = F.nv
         rows, cols, vals = [], [], []
-        for off, scale in ((0, self.gamma_u * mu * h), (nr, self.gamma_u * mu * h), (2 * nr, -self.gamma_p * h**3 / mu)):
-            g = nodes + off
-            rows.append(np.repeat(g, 6, axis=1).ravel())
-            cols.append(np.tile(g, (1, 6)).ravel())
-            vals.append(scale * cc.reshape(-1))
+
+        def add(nodes, M, offsets, scale):
+            k = nodes.shape[1]
+            for off in offsets:
+                g = nodes + off
+                rows.append(np.repeat(g, k, axis=1).ravel())
+                cols.append(np.tile(g, (1, k)).ravel())
+                vals.append(scale * M.reshape(-1))
+
+        pn, pc = self.p_stencil
+        cp = pc[fid]
+        add(pn[fid], np.einsum("fk,fl->fkl", cp, cp) * L[:, None, None], [2 * nv], -self.gamma_p * h**3 / mu)
+        if self.p2:
+            un, c1, c2 = self.u_stencil
+            _, gw = GAUSS2
+            M = np.einsum("g,fgk,fgl->fkl", gw, c1[fid], c1[fid]) * h
+            M += h**3 * np.einsum("fk,fl->fkl", c2[fid], c2[fid])
+            add(un[fid], M * L[:, None, None], [0, nv], self.gamma_u * mu)
+        else:
+            add(pn[fid], np.einsum("fk,fl->fkl", cp, cp) * L[:, None, None], [0, nv], self.gamma_u * mu * h)
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
     # -- solve -------------------------------------------------------------
@@ -175,9 +199,12 @@ class CutFEMMethod:
         t0 = time.perf_counter()
         et = F.smesh.etype
         Kcut = self._fluid_part_of_cut_elements(disks, cut)
-        Ccut = Kcut[:, R_IDX[:, None], R_IDX]  # no bubble on cut elements ...
-        if self.bubble_stab:  # ... but the pressure stabilisation its condensation gives on the whole element
-            Ccut = Ccut + (F.C_loc[et[cut]] - F.K_loc[et[cut]][:, R_IDX[:, None], R_IDX])
+        if self.p2:
+            Ccut = Kcut
+        else:
+            Ccut = Kcut[:, R_IDX[:, None], R_IDX]  # no bubble on cut elements ...
+            if self.bubble_stab:  # ... but the pressure stabilisation its condensation gives on the whole element
+                Ccut = Ccut + (F.C_loc[et[cut]] - F.K_loc[et[cut]][:, R_IDX[:, None], R_IDX])
         elems = np.concatenate([inside, cut])
         delta = np.concatenate([-F.C_loc[et[inside]], Ccut - F.C_loc[et[cut]]])
         data = F.data + F.scatter(elems, delta)
@@ -191,24 +218,28 @@ class CutFEMMethod:
         # constraints: walls, inactive DOFs, gauge pins at active nodes
         active_el = np.ones(F.smesh.n_elements, dtype=bool)
         active_el[inside] = False
-        nr = F.nr
-        act_node = np.zeros(nr, dtype=bool)
-        act_node[F.edofs[active_el, :3].ravel()] = True
-        # an active node away from cut elements, for the pins
+        nr, nv = F.nr, F.nv
+        kv = len(self.vel_loc) // 2
+        act_v = np.zeros(nv, dtype=bool)  # scalar velocity nodes of active elements
+        act_v[F.edofs[active_el, :kv].ravel()] = True
+        act_node = np.zeros(nr, dtype=bool)  # pressure (vertex) nodes
+        act_node[F.edofs[active_el, -3:].ravel() - 2 * nv] = True
+        # an active vertex away from cut elements, for the pins
         clean = act_node.copy()
-        clean[F.edofs[cut, :3].ravel()] = False
+        clean[F.edofs[cut, -3:].ravel() - 2 * nv] = False
         pin = int(np.argmax(clean)) if clean.any() else int(np.argmax(act_node))
         cons = F.constraints
-        fixed = list(cons.dofs[cons.dofs < 2 * nr]) if not cons.gauge_velocity else []
-        fixed_vals = list(cons.values[cons.dofs < 2 * nr]) if not cons.gauge_velocity else []
+        fixed = list(cons.dofs[cons.dofs < 2 * nv]) if not cons.gauge_velocity else []
+        fixed_vals = list(cons.values[cons.dofs < 2 * nv]) if not cons.gauge_velocity else []
         if cons.gauge_velocity:
-            fixed += [pin, nr + pin]
+            fixed += [pin, nv + pin]
             fixed_vals += [0.0, 0.0]
-        fixed += [2 * nr + pin]
+        fixed += [2 * nv + pin]
         fixed_vals += [0.0]
-        inact = np.nonzero(~act_node)[0]
-        fixed = np.concatenate([np.array(fixed, dtype=np.int64), inact, nr + inact, 2 * nr + inact])
-        fixed_vals = np.concatenate([np.array(fixed_vals), np.zeros(3 * len(inact))])
+        inact = np.nonzero(~act_v)[0]
+        inact_p = np.nonzero(~act_node)[0]
+        fixed = np.concatenate([np.array(fixed, dtype=np.int64), inact, nv + inact, 2 * nv + inact_p])
+        fixed_vals = np.concatenate([np.array(fixed_vals), np.zeros(2 * len(inact) + len(inact_p))])
         fixed, first = np.unique(fixed, return_index=True)
         fixed_vals = fixed_vals[first]
         g = np.zeros(N)
@@ -238,11 +269,13 @@ class CutFEMMethod:
         t0 = time.perf_counter()
         residual = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), 1e-300))
         reaction = (full_A @ x - full_b)[fixed]
-        xr = x[F.edofs]
-        u_b = -np.einsum("eij,ejk,ek->ei", F.Kbb_inv_loc[et], F.Kbr_loc[et], xr)
-        u_b[elems] = 0.0
-        u = np.stack([x[:nr], x[nr:2 * nr]], axis=1)
-        p = x[2 * nr:nf].copy()
+        if self.p2:
+            u_b = None
+        else:
+            u_b = -np.einsum("eij,ejk,ek->ei", F.Kbb_inv_loc[et], F.Kbr_loc[et], x[F.edofs])
+            u_b[elems] = 0.0
+        u = np.stack([x[:nv], x[nv:2 * nv]], axis=1)
+        p = x[2 * nv:nf].copy()
         V = x[nf:].reshape(n, 3) if n else np.zeros((0, 3))
         v, omega = V[:, :2].copy(), V[:, 2].copy()
         if F.constraints.gauge_velocity:
@@ -259,17 +292,21 @@ class CutFEMMethod:
     def _fluid_integral(self, u, u_b, disks, active_el, cut):
         """``int_{Omega_f} u_h``: whole active elements minus the disk parts of cut ones."""
         F = self.fluid
-        red = F.edofs[:, :3]
+        kv = len(self.vel_loc) // 2
+        sd = F.edofs[:, :kv]  # scalar velocity DOFs of each element
         el = np.nonzero(active_el)[0]
-        tot = np.array([(F.area[el] / 3) @ u[red[el], d].sum(axis=1) for d in range(2)])
-        tot += 0.45 * (F.area @ u_b)
+        if self.p2:  # int_T N_a = 0, int_T N_ab = |T|/3
+            tot = np.array([(F.area[el] / 3) @ u[sd[el, 3:], d].sum(axis=1) for d in range(2)])
+        else:
+            tot = np.array([(F.area[el] / 3) @ u[sd[el], d].sum(axis=1) for d in range(2)])
+            tot += 0.45 * (F.area @ u_b)
         for q in disks:
             sel = np.isin(q.elem, cut)
             if not sel.any():
                 continue
             e, lam, w = q.elem[sel], q.lam[sel], q.w[sel]
-            U = np.concatenate([u[red[e], 0], u[red[e], 1]], axis=1)  # P1 only on cut elements
-            ux = np.einsum("qk,qk->q", lam, U[:, :3])
-            uy = np.einsum("qk,qk->q", lam, U[:, 3:])
-            tot -= np.array([w @ ux, w @ uy])
+            phi, _, _ = self.basis_at(lam, F.G[e])
+            U = np.concatenate([u[sd[e], 0], u[sd[e], 1]], axis=1)
+            uq = np.einsum("qkd,qk->qd", phi[:, self.vel_loc], U)
+            tot -= w @ uq
         return tot

@@ -1,16 +1,17 @@
-"""The constant fluid operator on a fixed, bubble-condensed, periodic sparsity pattern.
+"""The constant fluid operator on a fixed, periodic sparsity pattern.
 
-Weak form (paper eq. 14 without the particle term), mini element::
+Weak form (paper eq. 14 without the particle term)::
 
     2 mu int_Omega D(u):D(v) - int_Omega p div v - int_Omega q div u
 
-assembled once by scikit-fem, the bubbles condensed (they are element-interior:
-``K_c = K_rr - K_rb K_bb^-1 K_br``), the periodic copies of nodes identified, and
-the values laid on a CSR pattern that holds every element's 9x9 stencil, so a
-per-step particle term only adds values (the pattern, and a direct solver's
-symbolic analysis, stay fixed).
+assembled once by scikit-fem, for the mini element (P1 + bubble / P1, the
+bubbles condensed: they are element-interior, ``K_c = K_rr - K_rb K_bb^-1 K_br``)
+or Taylor-Hood (P2 / P1), the periodic copies of nodes and edges identified, and
+the values laid on a CSR pattern that holds every element's stencil (9x9 or
+15x15), so a per-step particle term only adds values.
 
-Reduced unknowns: ``ux[r] = r``, ``uy[r] = nr + r``, ``p[r] = 2 nr + r``.
+Reduced unknowns, with ``nv`` scalar velocity nodes (``nr`` vertices, plus the
+edges for P2): ``ux[k] = k``, ``uy[k] = nv + k``, ``p[r] = 2 nv + r``.
 Constraints: Dirichlet rows (walls, with their speeds) and the gauge pins (one
 velocity node in a biperiodic box, one pressure node always); the gauge itself
 (zero mean velocity, zero mean pressure) is restored after the solve.
@@ -25,19 +26,23 @@ import scipy.sparse as sp
 import skfem
 from skfem.helpers import ddot, div, sym_grad
 
+from . import p2
 from .mesh import StructuredMesh
 from .mini import BUBBLE_MEAN, element_geometry, fluid_local
+
+ELEMENTS = ("mini", "p2")
 
 R_IDX = np.array([0, 1, 2, 3, 4, 5, 8, 9, 10])  # condensed local DOFs in the 11-vector
 B_IDX = np.array([6, 7])  # bubbles
 
 
 def local_saddle(A: np.ndarray, Bdiv: np.ndarray) -> np.ndarray:
-    """11x11 symmetric saddle matrix ``[[A, -B^T], [-B, 0]]``."""
-    K = np.zeros(A.shape[:-2] + (11, 11))
-    K[..., :8, :8] = A
-    K[..., 8:, :8] = -Bdiv
-    K[..., :8, 8:] = -np.swapaxes(Bdiv, -1, -2)
+    """Symmetric saddle matrix ``[[A, -B^T], [-B, 0]]`` (velocity DOFs first, 3 pressures last)."""
+    nv = A.shape[-1]
+    K = np.zeros(A.shape[:-2] + (nv + 3, nv + 3))
+    K[..., :nv, :nv] = A
+    K[..., nv:, :nv] = -Bdiv
+    K[..., :nv, nv:] = -np.swapaxes(Bdiv, -1, -2)
     return K
 
 
@@ -70,36 +75,76 @@ class Constraints:
 class FluidOperator:
     """Constant part of the discrete Stokes system (see module docstring)."""
 
-    def __init__(self, smesh: StructuredMesh, mu: float = 1.0):
+    def __init__(self, smesh: StructuredMesh, mu: float = 1.0, element: str = "mini"):
+        if element not in ELEMENTS:
+            raise ValueError(f"unknown element {element!r}")
         self.smesh = smesh
         self.mu = mu
+        self.element = element
         m = smesh.mesh
         nr = smesh.n_reduced
         self.nr = nr
-        self.n_dof = 3 * nr
         self.V, self.G, self.area = element_geometry(m.p, m.t)
-        # element -> condensed global DOFs (ne, 9)
         red = smesh.node_map[m.t].T  # (ne, 3)
-        self.edofs = np.hstack([red, nr + red, 2 * nr + red]).astype(np.int64)
+        if element == "p2":
+            self._edges(red)
+            vel = np.hstack([red, nr + self.edge_of_element])
+            self.nv = nr + self.n_edges
+        else:
+            vel = red
+            self.nv = nr
+        nv = self.nv
+        self.n_dof = 2 * nv + nr
+        self.edofs = np.hstack([vel, nv + vel, 2 * nv + red]).astype(np.int64)
+        self.n_loc = self.edofs.shape[1]
         # per shape class: local fluid matrices (the mesh is structured)
         ntype = smesh.per_cell
         rep = np.array([np.nonzero(smesh.etype == k)[0][0] for k in range(ntype)])
-        self.K_loc = np.stack([local_saddle(*fluid_local(self.V[e], mu)) for e in rep])  # (ntype, 11, 11)
-        self.C_loc, _, self.Kbb_inv_loc, self.Kbr_loc = condense(self.K_loc)
+        if element == "p2":
+            self.K_loc = np.stack([local_saddle(*p2.fluid_local(self.V[e], mu)) for e in rep])  # (ntype, 15, 15)
+            self.C_loc = self.K_loc
+        else:
+            self.K_loc = np.stack([local_saddle(*fluid_local(self.V[e], mu)) for e in rep])  # (ntype, 11, 11)
+            self.C_loc, _, self.Kbb_inv_loc, self.Kbr_loc = condense(self.K_loc)
         self._build_pattern()
         self.data = self._assemble_skfem()
-        # P1 integrals of the reduced nodes, for means
-        w = np.zeros(nr)
-        np.add.at(w, red.ravel(), np.repeat(self.area / 3.0, 3))
-        self.node_mass = w
+        # integrals of the scalar velocity basis functions (P1: vertices; P2: edges, |T|/3 each)
+        w = np.zeros(nv)
+        if element == "p2":
+            np.add.at(w, nr + self.edge_of_element.ravel(), np.repeat(self.area / 3.0, 3))
+        else:
+            np.add.at(w, red.ravel(), np.repeat(self.area / 3.0, 3))
+        self.vel_mass = w
+        pm = np.zeros(nr)
+        np.add.at(pm, red.ravel(), np.repeat(self.area / 3.0, 3))
+        self.node_mass = pm
         self.constraints = self._constraints()
         self._constraint_masks()
+
+    def _edges(self, red: np.ndarray):
+        """Periodic edge numbering: local edges (01), (12), (20) of each element."""
+        nr = self.nr
+        loc = [(0, 1), (1, 2), (2, 0)]
+        a = np.stack([red[:, i] for i, _ in loc], axis=1)
+        b = np.stack([red[:, j] for _, j in loc], axis=1)
+        key = np.minimum(a, b) * nr + np.maximum(a, b)
+        uniq, inv = np.unique(key.ravel(), return_inverse=True)
+        self.edge_of_element = inv.reshape(-1, 3).astype(np.int64)
+        self.n_edges = len(uniq)
+        self._edge_keys = uniq
+        self.edge_nodes = np.stack([uniq // nr, uniq % nr], axis=1)
+
+    def edge_id(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Edge ids of reduced node pairs (P2)."""
+        nr = self.nr
+        return np.searchsorted(self._edge_keys, np.minimum(a, b) * nr + np.maximum(a, b))
 
     # -- pattern ---------------------------------------------------------
     def _build_pattern(self):
         ed = self.edofs
-        rows = np.repeat(ed, 9, axis=1).ravel()
-        cols = np.tile(ed, (1, 9)).ravel()
+        nl = ed.shape[1]
+        rows = np.repeat(ed, nl, axis=1).ravel()
+        cols = np.tile(ed, (1, nl)).ravel()
         n = self.n_dof
         # scipy's COO -> CSR sums duplicates in C; ones keep every entry (no explicit zeros)
         S = sp.coo_matrix((np.ones(len(rows), dtype=np.float32), (rows, cols)), shape=(n, n)).tocsr()
@@ -109,7 +154,7 @@ class FluidOperator:
         self.nnz = len(self.indices)
         r = np.repeat(np.arange(n, dtype=np.int64), np.diff(self.indptr))
         self._keys = r * n + self.indices
-        self.elem_idx = np.searchsorted(self._keys, rows * n + cols).astype(np.int32).reshape(-1, 81)
+        self.elem_idx = np.searchsorted(self._keys, rows * n + cols).astype(np.int32).reshape(-1, nl * nl)
 
     def lookup(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Positions in the data array of entries (rows, cols); -1 if not in the pattern."""
@@ -119,7 +164,7 @@ class FluidOperator:
         return np.where(self._keys[pos] == k, pos, -1)
 
     def scatter(self, elems: np.ndarray, C: np.ndarray) -> np.ndarray:
-        """Data array of ``sum_e`` of local 9x9 matrices ``C`` placed at elements ``elems``."""
+        """Data array of ``sum_e`` of local matrices ``C`` (n_loc x n_loc) placed at elements ``elems``."""
         return np.bincount(self.elem_idx[elems].ravel(), weights=C.reshape(-1), minlength=self.nnz)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
@@ -129,7 +174,8 @@ class FluidOperator:
     def skfem_full(self):
         """The uncondensed, non-periodic system assembled by scikit-fem, and its bases."""
         m = self.smesh.mesh
-        ub = skfem.Basis(m, skfem.ElementVector(skfem.ElementTriMini()), intorder=4)
+        velem = skfem.ElementTriP2() if self.element == "p2" else skfem.ElementTriMini()
+        ub = skfem.Basis(m, skfem.ElementVector(velem), intorder=4)
         pb = skfem.Basis(m, skfem.ElementTriP1(), intorder=4)
         mu = self.mu
 
@@ -149,23 +195,30 @@ class FluidOperator:
     def _assemble_skfem(self) -> np.ndarray:
         K, ub, pb = self.skfem_full()
         m = self.smesh.mesh
-        nn, nr = m.p.shape[1], self.nr
+        nn, nr, nv = m.p.shape[1], self.nr, self.nv
         Nu = ub.N
-        # full-system DOF -> (kind, reduced index): nodal velocity/pressure are 'r', bubbles 'b'
-        r_full = np.concatenate([ub.nodal_dofs[0], ub.nodal_dofs[1], Nu + np.arange(nn)])
-        r_red = np.concatenate([self.smesh.node_map, nr + self.smesh.node_map, 2 * nr + self.smesh.node_map])
-        b_full = ub.interior_dofs.T.ravel()  # (bx_e, by_e) pairs, element by element
-        Krr = K[r_full][:, r_full]
-        Krb = K[r_full][:, b_full]
-        Kbb = K[b_full][:, b_full]
-        ne = m.t.shape[1]
-        bb = np.zeros((ne, 2, 2))
-        Kbb = Kbb.tocsr()
-        for a in range(2):
-            for c in range(2):
-                bb[:, a, c] = np.asarray(Kbb[2 * np.arange(ne) + a, 2 * np.arange(ne) + c]).ravel()
-        Kbb_inv = _block_diag(np.linalg.inv(bb))
-        Kc = (Krr - Krb @ Kbb_inv @ Krb.T).tocoo()
+        nmap = self.smesh.node_map
+        if self.element == "p2":
+            f = m.facets
+            fe = nr + self.edge_id(nmap[f[0]], nmap[f[1]])
+            r_full = np.concatenate([ub.nodal_dofs[0], ub.facet_dofs[0], ub.nodal_dofs[1], ub.facet_dofs[1],
+                                     Nu + np.arange(nn)])
+            r_red = np.concatenate([nmap, fe, nv + nmap, nv + fe, 2 * nv + nmap])
+            Kc = K[r_full][:, r_full].tocoo()
+        else:
+            r_full = np.concatenate([ub.nodal_dofs[0], ub.nodal_dofs[1], Nu + np.arange(nn)])
+            r_red = np.concatenate([nmap, nr + nmap, 2 * nr + nmap])
+            b_full = ub.interior_dofs.T.ravel()  # (bx_e, by_e) pairs, element by element
+            Krr = K[r_full][:, r_full]
+            Krb = K[r_full][:, b_full]
+            Kbb = K[b_full][:, b_full].tocsr()
+            ne = m.t.shape[1]
+            bb = np.zeros((ne, 2, 2))
+            for a in range(2):
+                for c in range(2):
+                    bb[:, a, c] = np.asarray(Kbb[2 * np.arange(ne) + a, 2 * np.arange(ne) + c]).ravel()
+            Kbb_inv = _block_diag(np.linalg.inv(bb))
+            Kc = (Krr - Krb @ Kbb_inv @ Krb.T).tocoo()
         P = sp.csr_matrix((np.ones(len(r_red)), (np.arange(len(r_red)), r_red)), shape=(len(r_red), self.n_dof))
         Kred = (P.T @ Kc @ P).tocoo()
         pos = self.lookup(Kred.row, Kred.col)
@@ -178,7 +231,7 @@ class FluidOperator:
 
     # -- constraints -----------------------------------------------------
     def _constraints(self) -> Constraints:
-        sm, box, nr = self.smesh, self.smesh.box, self.nr
+        sm, box, nr, nv = self.smesh, self.smesh.box, self.nr, self.nv
         dofs, vals = [], []
         walls = []
         if not box.periodic[1]:
@@ -187,19 +240,26 @@ class FluidOperator:
             walls += [("left", 0.0), ("right", 0.0)]
         seen = {}
         for side, speed in walls:
-            for n in sm.node_map[sm.boundary_nodes(side)]:
+            nodes = np.unique(sm.node_map[sm.boundary_nodes(side)])
+            ids = list(nodes)
+            if self.element == "p2":
+                on = np.zeros(nr, dtype=bool)
+                on[nodes] = True
+                e = np.nonzero(on[self.edge_nodes[:, 0]] & on[self.edge_nodes[:, 1]])[0]
+                ids += list(nr + e)
+            for k in ids:
                 # a corner shared by a moving and a fixed wall keeps the first value
-                seen.setdefault(int(n), speed if side in ("bottom", "top") else 0.0)
+                seen.setdefault(int(k), speed)
         if seen:
-            nodes = np.array(sorted(seen))
-            sx = np.array([seen[n] for n in nodes])
-            dofs += [nodes, nr + nodes]
-            vals += [sx, np.zeros(len(nodes))]
+            ks = np.array(sorted(seen))
+            sx = np.array([seen[k] for k in ks])
+            dofs += [ks, nv + ks]
+            vals += [sx, np.zeros(len(ks))]
         gauge_velocity = all(box.periodic)
         if gauge_velocity:
-            dofs += [np.array([0]), np.array([nr])]
+            dofs += [np.array([0]), np.array([nv])]
             vals += [np.zeros(1), np.zeros(1)]
-        dofs.append(np.array([2 * nr]))  # pressure pin; mean removed after the solve
+        dofs.append(np.array([2 * nv]))  # pressure pin; mean removed after the solve
         vals.append(np.zeros(1))
         return Constraints(np.concatenate(dofs).astype(np.int64), np.concatenate(vals), gauge_velocity)
 
@@ -225,11 +285,12 @@ class FluidOperator:
         return out, b
 
     # -- post-processing -------------------------------------------------
-    def mean_velocity(self, u_r: np.ndarray, u_b: np.ndarray) -> np.ndarray:
-        """Box mean of ``u``: P1 part by nodal integrals, bubbles by ``(9/20)|T|``."""
-        nr = self.nr
-        tot = np.array([self.node_mass @ u_r[:nr], self.node_mass @ u_r[nr : 2 * nr]])
-        tot += BUBBLE_MEAN * (self.area @ u_b)
+    def mean_velocity(self, u_r: np.ndarray, u_b: np.ndarray | None = None) -> np.ndarray:
+        """Box mean of ``u``: nodal integrals, plus the bubbles' ``(9/20)|T|`` (mini)."""
+        nv = self.nv
+        tot = np.array([self.vel_mass @ u_r[:nv], self.vel_mass @ u_r[nv : 2 * nv]])
+        if u_b is not None:
+            tot += BUBBLE_MEAN * (self.area @ u_b)
         return tot / self.smesh.box.area
 
 

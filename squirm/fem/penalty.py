@@ -67,6 +67,8 @@ class PenaltyMethod:
 
     def __init__(self, fluid: FluidOperator, eps: float = 1e-3, rule: str = "subcell", m: int = 4,
                  solver: str = "auto"):
+        if fluid.element != "mini":
+            raise ValueError("the penalty method is implemented for the mini element")
         self.fluid = fluid
         self.eps = float(eps)
         self.rule = rule

@@ -1,0 +1,62 @@
+"""Taylor-Hood element (P2 velocity, P1 pressure): element kernels at points.
+
+Local velocity DOFs ``[ux: N0, N1, N2, N01, N12, N20,  uy: same]`` with
+``N_a = l_a (2 l_a - 1)`` and ``N_ab = 4 l_a l_b``; pressure ``[p0, p1, p2]``.
+Symmetric gradients as 3-vectors ``(D_xx, D_yy, sqrt2 D_xy)`` (as ``mini.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .mini import QUAD4_L, QUAD4_W, SQ2, element_geometry
+
+N_VEL = 12
+EDGES = ((0, 1), (1, 2), (2, 0))
+
+
+def scalar_basis(lam: np.ndarray, G: np.ndarray):
+    """Values (nq, 6) and gradients (nq, 6, 2) of the six scalar P2 functions."""
+    val = [lam[:, a] * (2 * lam[:, a] - 1) for a in range(3)]
+    grad = [(4 * lam[:, a] - 1)[:, None] * G[:, a] for a in range(3)]
+    for a, b in EDGES:
+        val.append(4 * lam[:, a] * lam[:, b])
+        grad.append(4 * (lam[:, b][:, None] * G[:, a] + lam[:, a][:, None] * G[:, b]))
+    return np.stack(val, axis=1), np.stack(grad, axis=1)
+
+
+def scalar_hessian(G: np.ndarray) -> np.ndarray:
+    """Hessians (ne, 6, 2, 2) of the six scalar P2 functions (constant per element)."""
+    H = [4 * np.einsum("ei,ej->eij", G[:, a], G[:, a]) for a in range(3)]
+    for a, b in EDGES:
+        H.append(4 * (np.einsum("ei,ej->eij", G[:, a], G[:, b]) + np.einsum("ei,ej->eij", G[:, b], G[:, a])))
+    return np.stack(H, axis=1)
+
+
+def basis_at(lam: np.ndarray, G: np.ndarray):
+    """Values ``phi`` (nq, 12, 2), symmetric gradients ``D`` (nq, 12, 3), ``div`` (nq, 12)."""
+    nq = lam.shape[0]
+    s, g = scalar_basis(lam, G)
+    phi = np.zeros((nq, N_VEL, 2))
+    D = np.zeros((nq, N_VEL, 3))
+    div = np.zeros((nq, N_VEL))
+    ix, iy = slice(0, 6), slice(6, 12)
+    phi[:, ix, 0] = s
+    phi[:, iy, 1] = s
+    D[:, ix, 0] = g[:, :, 0]
+    D[:, ix, 2] = g[:, :, 1] / SQ2
+    D[:, iy, 1] = g[:, :, 1]
+    D[:, iy, 2] = g[:, :, 0] / SQ2
+    div[:, ix] = g[:, :, 0]
+    div[:, iy] = g[:, :, 1]
+    return phi, D, div
+
+
+def fluid_local(V: np.ndarray, mu: float = 1.0):
+    """``A = 2 mu int_T D:D`` (12x12) and ``Bdiv = int_T q div phi`` (3x12) on one element."""
+    _, G, area = element_geometry(V.T, np.arange(3)[:, None])
+    _, D, div = basis_at(QUAD4_L, np.repeat(G, len(QUAD4_L), axis=0))
+    w = QUAD4_W * area[0]
+    A = 2 * mu * np.einsum("q,qki,qli->kl", w, D, D)
+    Bdiv = np.einsum("q,qa,qk->ak", w, QUAD4_L, div)
+    return A, Bdiv
