@@ -31,8 +31,9 @@ out = Console()
 Grid = Annotated[int, typer.Option(help="Mesh cells per unit length; cell size dx = 1/grid [box units]. Paper: 350.")]
 Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
 Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
-Eps = Annotated[float, typer.Option(help="Penalty parameter eps of eq. (14) [dimensionless], in [1e-10, 1e-1]. Paper: 1e-3.")]
-MethodOpt = Annotated[str, typer.Option("--method", help="Squirming constraint: penalty (paper eq. 14).")]
+Eps = Annotated[float, typer.Option(help="Penalty parameter eps of eq. (14) [dimensionless], in [1e-10, 1e-1], --method penalty only. Paper: 1e-3.")]
+MethodOpt = Annotated[str, typer.Option("--method", help="Squirming constraint: cutfem (fluid outside the disks, Nitsche; default) or penalty (paper eq. 14).")]
+ElementOpt = Annotated[str, typer.Option("--element", help="Finite element: auto (p2 for cutfem, mini for penalty), p2 (Taylor-Hood P2/P1), mini (P1+bubble/P1).")]
 Dt = Annotated[float, typer.Option(help="Time step [box length / velocity unit].")]
 Steps = Annotated[Optional[int], typer.Option(help="Number of time steps (ignored when --t-end is given).")]
 TEnd = Annotated[Optional[float], typer.Option("--t-end", help="Final time [time units]; steps = ceil(t_end / dt).")]
@@ -78,7 +79,8 @@ def run_single(
     position: Annotated[Optional[str], typer.Option(help="Centre X,Y [box units]; default the box centre.")] = None,
     theta: Annotated[float, typer.Option(help="Orientation theta [radians]; swims along (cos, sin).")] = 0.0,
     boundary: Annotated[str, typer.Option(help="periodic (biperiodic box) or walls (closed box, no-slip).")] = "periodic",
-    grid: Grid = 100, radius: Radius = 0.05, alpha: Alpha = 1.0, eps: Eps = 1e-3, method: MethodOpt = "penalty",
+    grid: Grid = 100, radius: Radius = 0.05, alpha: Alpha = 1.0, eps: Eps = 1e-3, method: MethodOpt = "cutfem",
+    element: ElementOpt = "auto",
     dt: Dt = 0.005, steps: Steps = 10, t_end: TEnd = None, seed: Seed = 0,
     out_path: Out = Path("outputs/single.h5"), overwrite: Overwrite = False, quiet: Quiet = False,
     mesh: MeshOpt = "diagonal", cut_rule: CutRule = "subcell", subcells: Subcells = 4, solver: Solver = "auto",
@@ -87,7 +89,7 @@ def run_single(
     """One squirmer in the unit box (paper §6.2, Fig. 2)."""
     from .runner import run_scene, single_summary
 
-    c = _common(grid=grid, radius=radius, alpha=alpha, eps=eps, method=method, dt=dt, steps=steps, t_end=t_end,
+    c = _common(grid=grid, radius=radius, alpha=alpha, eps=eps, method=method, element=element, dt=dt, steps=steps, t_end=t_end,
                 seed=seed, mesh=mesh, cut_rule=cut_rule, subcells=subcells, solver=solver, save_fields=save_fields)
     pos = _parse_pair(position, "--position") if position else None
     scene = single(c, pos, theta, boundary)

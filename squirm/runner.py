@@ -58,8 +58,8 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
     smesh = method.fluid.smesh
     setup = time.perf_counter() - t0
     params = scene.parameters()
-    params.update(h=smesh.h, dx=smesh.dx, n_dof=method.fluid.n_dof, solver_backend=method.solver.name,
-                  mu=method.fluid.mu, n_particles=len(scene.particles))
+    params.update(h=smesh.h, dx=smesh.dx, n_dof=method.fluid.n_dof, solver_backend=c.solver,
+                  element_used=method.fluid.element, mu=method.fluid.mu, n_particles=len(scene.particles))
     sim = Simulation(scene.box, scene.particles, method, c.dt)
     n = c.n_steps()
     records = []
@@ -119,8 +119,9 @@ def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
             rows.append(("error against exact", f"{(speed - ref) / ref:+.2%}"))
         else:
             rows.append(("error against alpha/2", f"{(speed - U) / U:+.2%}  (unbounded-fluid value; box corrections not tabulated)"))
-    rows += [("constraint error int_B |D(u-u_theta)|^2", f"{float(r0['constraint_error'].sum()):.3e}"),
-             ("relative residual of the solve", f"{r0['residual']:.1e}")]
+    if c.method == "penalty":
+        rows.append(("constraint error int_B |D(u-u_theta)|^2", f"{float(r0['constraint_error'].sum()):.3e}"))
+    rows.append(("relative residual of the solve", f"{r0['residual']:.1e}"))
     rows += time_rows(result)
     return rows
 

@@ -21,7 +21,15 @@ from .fem.penalty import EPS_RANGE, PenaltyMethod
 from .fem.solvers import BACKENDS
 from .geometry import Box, Particles
 
-METHODS = ("penalty", "cutfem")
+METHODS = ("cutfem", "penalty")
+ELEMENT_CHOICES = ("auto", "p2", "mini")
+
+
+def element_of(c: "Common") -> str:
+    """``auto``: Taylor-Hood P2/P1 for cut-FEM, the mini element for the penalty method."""
+    if c.element != "auto":
+        return c.element
+    return "mini" if c.method == "penalty" else "p2"
 BOUNDARIES = ("periodic", "walls")
 
 
@@ -42,7 +50,8 @@ class Common:
     radius: float = 0.05
     alpha: float = 1.0
     eps: float = 1e-3
-    method: str = "penalty"
+    method: str = "cutfem"
+    element: str = "auto"
     dt: float = 0.005
     steps: int | None = 10
     t_end: float | None = None
@@ -87,6 +96,10 @@ def check_common(c: Common) -> None:
         raise InputError("--steps", f"must be >= 1 (got {c.steps})")
     if c.method not in METHODS:
         raise InputError("--method", f"must be one of {', '.join(METHODS)} (got {c.method!r})")
+    if c.element not in ELEMENT_CHOICES:
+        raise InputError("--element", f"must be one of {', '.join(ELEMENT_CHOICES)} (got {c.element!r})")
+    if c.method == "penalty" and c.element == "p2":
+        raise InputError("--element", "the penalty method is implemented for the mini element only")
     if c.mesh not in PATTERNS:
         raise InputError("--mesh", f"must be one of {', '.join(PATTERNS)} (got {c.mesh!r})")
     if c.cut_rule not in RULES:
@@ -101,11 +114,11 @@ def check_common(c: Common) -> None:
     if cells < 4:
         raise InputError("--radius", f"a diameter spans {cells:.1f} cells; at least 4 are needed (raise --grid)")
     if cells < 8:
-        warnings.warn(
-            f"a diameter spans only {cells:.1f} cells (< 8): expect speed errors of tens of percent "
-            "with the penalty method (measured +31% at 10 cells, see README 'Accuracy')",
-            stacklevel=2,
-        )
+        expect = ("tens of percent (measured +31% at 10 cells)" if c.method == "penalty" else
+                  "about 1% in speed (measured 0.85% at 5 cells, P2 cut-FEM)" if element_of(c) == "p2" else
+                  "about 8% in speed (measured at 5 cells, mini cut-FEM)")
+        warnings.warn(f"a diameter spans only {cells:.1f} cells (< 8): expect errors of {expect}; "
+                      "see README 'Accuracy of the methods'", stacklevel=2)
 
 
 def check_placement(box: Box, P: Particles, h: float) -> None:
@@ -124,7 +137,7 @@ def check_placement(box: Box, P: Particles, h: float) -> None:
 def build_method(box: Box, c: Common):
     """Mesh, constant operator and the solver of ``c.method`` for ``box``."""
     smesh = structured_mesh(box, c.grid, c.mesh)
-    fluid = FluidOperator(smesh)
+    fluid = FluidOperator(smesh, element=element_of(c))
     if c.method == "penalty":
         return PenaltyMethod(fluid, eps=c.eps, rule=c.cut_rule, m=c.subcells, solver=c.solver)
     if c.method == "cutfem":

@@ -1,0 +1,110 @@
+"""Accuracy of the methods on the cases of the accuracy issue (JSON on stdout).
+
+Cases (alpha = 1, unit box):
+
+* ``single``: one squirmer at the centre, biperiodic; exact speed from DESIGN §2;
+* ``pair``: two squirmers at ``(0.5, 0.5 -/+ D R/2)``, theta = 0, biperiodic; the
+  upper one's angular velocity for ``D = 2.5, 3``;
+* ``wall``: one squirmer at ``(0.5, D R)``, theta = 0, periodic in x, no-slip walls
+  at y = 0, 1; its angular velocity for ``D = 1.5, 2``;
+* ``shear``: a passive disk at the centre of the rheometer (walls at -/+0.5 e_x,
+  shear rate 1); its angular velocity.
+
+For each case and grid: value, time per solve (after the first) and, for cases
+without an exact value, the Richardson extrapolation from the two finest grids
+with the order observed on the three finest (or the given ``--order``).
+Usage: ``python benchmarks/accuracy.py --R 0.015 --grids 175,263,350 --methods cutfem``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from squirm import __version__
+from squirm.geometry import Box, Particles
+from squirm.scenes import Common, build_method
+from squirm.squirmer import reference_speed
+
+CHANNEL = Box(1.0, 1.0, (True, False))
+SHEAR = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
+
+
+def cases(R):
+    return {
+        "single_speed": (Box(), Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: s.v[0, 0]),
+        "single_transverse": (Box(), Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: s.v[0, 1]),
+        "pair2.5_omega": (Box(), Particles([[0.5, 0.5 - 1.25 * R], [0.5, 0.5 + 1.25 * R]], 0.0, 1.0, R),
+                          lambda s: s.omega[1]),
+        "pair3_omega": (Box(), Particles([[0.5, 0.5 - 1.5 * R], [0.5, 0.5 + 1.5 * R]], 0.0, 1.0, R),
+                        lambda s: s.omega[1]),
+        "wall1.5_omega": (CHANNEL, Particles([[0.5, 1.5 * R]], 0.0, 1.0, R), lambda s: s.omega[0]),
+        "wall2_omega": (CHANNEL, Particles([[0.5, 2.0 * R]], 0.0, 1.0, R), lambda s: s.omega[0]),
+        "shear_omega": (SHEAR, Particles([[0.5, 0.5]], 0.0, 0.0, R), lambda s: s.omega[0]),
+    }
+
+
+def measure(method, grid, R, names):
+    out = {}
+    built = {}
+    for name, (box, P, f) in cases(R).items():
+        if name not in names:
+            continue
+        key = (box.periodic, box.wall_speed)
+        if key not in built:
+            built[key] = build_method(box, Common(grid=grid, radius=R, method=method))
+        m = built[key]
+        t0 = time.perf_counter()
+        s = m.solve(P)
+        out[name] = {"value": float(f(s)), "solve_s": time.perf_counter() - t0, "n_dof": m.fluid.n_dof}
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--R", type=float, default=0.05)
+    ap.add_argument("--grids", default="50,100,200")
+    ap.add_argument("--methods", default="cutfem")
+    ap.add_argument("--cases", default=",".join(cases(0.05)))
+    a = ap.parse_args()
+    names = a.cases.split(",")
+    grids = [int(g) for g in a.grids.split(",")]
+    exact = reference_speed(a.R, 1.0, "periodic")
+    result = {"benchmark": "accuracy", "version": __version__, "R": a.R, "exact_speed": exact, "methods": {}}
+    for method in a.methods.split(","):
+        table = {g: measure(method, g, a.R, names) for g in grids}
+        rows = {}
+        for name in names:
+            vals = np.array([table[g][name]["value"] for g in grids])
+            row = {"grids": grids, "R_over_dx": [a.R * g for g in grids], "values": vals.tolist(),
+                   "solve_s": [table[g][name]["solve_s"] for g in grids]}
+            if name == "single_speed" and exact is not None:
+                row["reference"] = exact
+                row["reference_kind"] = "exact (DESIGN §2)"
+            elif name == "single_transverse":
+                row["reference"] = 0.0
+                row["reference_kind"] = "symmetry"
+            elif len(grids) >= 2:
+                h = 1.0 / np.array(grids, dtype=float)
+                p = 2.0
+                if len(grids) >= 3:
+                    d1, d2 = vals[-2] - vals[-3], vals[-1] - vals[-2]
+                    if d1 * d2 > 0 and abs(d2) < abs(d1):
+                        p = float(np.log(abs(d1 / d2)) / np.log(h[-3] / h[-2]))
+                r = (h[-2] / h[-1]) ** p
+                row["reference"] = float(vals[-1] + (vals[-1] - vals[-2]) / (r - 1))
+                row["reference_kind"] = f"Richardson, order {p:.2f}"
+            if "reference" in row:
+                ref = row["reference"]
+                scale = abs(ref) if ref != 0 else 0.5
+                row["rel_error"] = [float((v - ref) / scale) for v in vals]
+            rows[name] = row
+        result["methods"][method] = rows
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
