@@ -31,3 +31,20 @@ def body_frame(v, theta):
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+def cutfem(grid, element="p2", periodic=(True, True), wall_speed=(0.0, 0.0), pattern="diagonal"):
+    from squirm.fem.cutfem import CutFEMMethod
+
+    return CutFEMMethod(fluid_el(grid, element, periodic, wall_speed, pattern))
+
+
+@functools.lru_cache(maxsize=16)
+def fluid_el(grid, element, periodic=(True, True), wall_speed=(0.0, 0.0), pattern="diagonal") -> FluidOperator:
+    return FluidOperator(structured_mesh(Box(1.0, 1.0, periodic, wall_speed), grid, pattern), element=element)
+
+
+def richardson(coarse, fine, ratio, order=2.0):
+    """Extrapolation of two values on grids with spacing ratio ``ratio`` (> 1)."""
+    r = ratio**order
+    return fine + (fine - coarse) / (r - 1)

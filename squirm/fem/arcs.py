@@ -91,3 +91,33 @@ def circle_quadrature(smesh: StructuredMesh, V_all, G_all, c, R, n_gauss: int = 
     l2 = np.einsum("qd,qd->q", G_all[elem, 2], d)
     lam = np.stack([1.0 - l1 - l2, l1, l2], axis=1)
     return ArcQuadrature(elem, lam, W, np.mod(P, 2 * np.pi), r)
+
+
+def segment_quadrature(q, V_all, G_all, n_gauss: int = 3) -> ArcQuadrature:
+    """Gauss points on the discrete interface of a sub-cell disk quadrature ``q``.
+
+    The segments are the zero level of the linearly interpolated distance, i.e. the
+    boundary of exactly the region the volume rule integrates, so the discrete
+    divergence theorem holds: ``int_{T∩B_h} div w = int_{∂(T∩B_h)} w.n``.  Returns
+    the points with ``r`` the offset from the centre and ``normal`` the unit normal
+    of the segment pointing into the particle (the normal of the fluid region).
+    """
+    gx, gw = np.polynomial.legendre.leggauss(n_gauss)
+    s = 0.5 * (gx + 1.0)
+    lam = (1 - s)[None, :, None] * q.seg_lam[:, 0][:, None, :] + s[None, :, None] * q.seg_lam[:, 1][:, None, :]
+    e = q.seg_elem
+    Ve = V_all[e]
+    a = np.einsum("kj,kjd->kd", q.seg_lam[:, 0], Ve)
+    b = np.einsum("kj,kjd->kd", q.seg_lam[:, 1], Ve)
+    t = b - a
+    length = np.hypot(t[:, 0], t[:, 1])
+    n = np.stack([t[:, 1], -t[:, 0]], axis=1) / np.maximum(length, 1e-300)[:, None]
+    mid = 0.5 * (a + b)
+    flip = np.einsum("kd,kd->k", n, q.seg_centre - mid) < 0
+    n[flip] *= -1
+    x = np.einsum("kgj,kjd->kgd", lam, Ve)
+    r = (x - q.seg_centre[:, None, :]).reshape(-1, 2)
+    w = (0.5 * length[:, None] * gw[None, :]).ravel()
+    out = ArcQuadrature(np.repeat(e, n_gauss), lam.reshape(-1, 3), w, np.mod(np.arctan2(r[:, 1], r[:, 0]), 2 * np.pi), r)
+    out.normal = np.repeat(n, n_gauss, axis=0)
+    return out

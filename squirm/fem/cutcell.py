@@ -39,6 +39,9 @@ class DiskQuadrature:
     centre: np.ndarray  # (nq, 2): image centre, so x - centre is the true offset
     inside: np.ndarray | None = None  # elements inside the disk (subcell rule)
     cut: np.ndarray | None = None  # elements cut by the circle (subcell rule)
+    seg_elem: np.ndarray | None = None  # the discrete interface: segments (subcell rule) ...
+    seg_lam: np.ndarray | None = None  # ... with barycentric end points (k, 2, 3) in seg_elem
+    seg_centre: np.ndarray | None = None  # (k, 2) image centre of each segment
 
 
 @lru_cache(maxsize=8)
@@ -79,8 +82,9 @@ def _touched(V: np.ndarray, c: np.ndarray, R: float) -> np.ndarray:
 
 def _clip_pieces(lamv: np.ndarray, s: np.ndarray):
     """Sub-triangles ``lamv`` (n, 3, 3) with level-set values ``s`` (n, 3): the pieces
-    where the linear interpolant of ``s`` is positive, as triangles (k, 3, 3), and
-    the index of the sub-triangle each piece came from."""
+    where the linear interpolant of ``s`` is positive, as triangles (k, 3, 3), the
+    index of the sub-triangle each piece came from, and the zero-level segments
+    (j, 2, 3) of the cut sub-triangles with their indices."""
     inside = s > 0
     n_in = inside.sum(axis=1)
     full = n_in == 3
@@ -106,7 +110,10 @@ def _clip_pieces(lamv: np.ndarray, s: np.ndarray):
         pieces.append(np.stack([p1[two], L[two, 1], L[two, 2]], axis=1))
         pieces.append(np.stack([p1[two], L[two, 2], p2[two]], axis=1))
         owner += [idx[two], idx[two]]
-    return np.concatenate(pieces), np.concatenate(owner)
+        segs, seg_owner = np.stack([p1, p2], axis=1), idx
+    else:
+        segs, seg_owner = np.zeros((0, 2, 3)), np.zeros(0, dtype=np.int64)
+    return np.concatenate(pieces), np.concatenate(owner), segs, seg_owner
 
 
 def _piece_points(pieces: np.ndarray):
@@ -142,6 +149,7 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         raise ValueError(f"unknown cut-cell rule {rule!r}")
     parts = []
     inside_all, cut_all = [], []
+    seg_e, seg_l, seg_c = [], [], []
     for ci in _images(smesh, np.asarray(c, dtype=float), R):
         cand = smesh.cells_in_box(ci - R, ci + R)
         if cand.size == 0:
@@ -175,7 +183,11 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         ns = sub.shape[0]
         xs = np.einsum("skj,ejd->eskd", sub, Vc)  # (nc, ns, 3, 2)
         s = R - np.sqrt(np.einsum("eskd,eskd->esk", xs - ci, xs - ci))
-        pieces, owner = _clip_pieces(np.broadcast_to(sub, (len(ec), ns, 3, 3)).reshape(-1, 3, 3), s.reshape(-1, 3))
+        pieces, owner, segs, sown = _clip_pieces(np.broadcast_to(sub, (len(ec), ns, 3, 3)).reshape(-1, 3, 3),
+                                                 s.reshape(-1, 3))
+        seg_e.append(ec[sown // ns])
+        seg_l.append(segs)
+        seg_c.append(np.broadcast_to(ci, (len(sown), 2)))
         lam_c, frac = _piece_points(pieces)
         pe = ec[owner // ns]
         elem_c = np.repeat(pe, len(QUAD4_W))
@@ -189,7 +201,7 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
     if not parts:
         z = np.zeros(0)
         return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)),
-                              ids(inside_all), ids(cut_all))
+                              ids(inside_all), ids(cut_all), ids(seg_e), np.zeros((0, 2, 3)), np.zeros((0, 2)))
     elem = np.concatenate([p[0] for p in parts])
     return DiskQuadrature(
         elem,
@@ -199,4 +211,7 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         np.concatenate([np.broadcast_to(p[4], (len(p[0]), 2)) for p in parts]),
         ids(inside_all),
         ids(cut_all),
+        ids(seg_e),
+        np.concatenate(seg_l) if seg_l else np.zeros((0, 2, 3)),
+        np.concatenate(seg_c) if seg_c else np.zeros((0, 2)),
     )

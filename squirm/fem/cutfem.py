@@ -18,8 +18,12 @@ make the particles force- and torque-free (paper eq. 3): the consistency term
 ``-<sigma n, w - W>`` is the integration by parts of eq. (2) with
 ``int_Gamma sigma n . W = 0``.  The ghost penalties act on the faces of cut
 elements and keep the system well conditioned however the circle cuts the grid.
-Volume integrals over ``T ∩ Omega_f`` are ``int_T - int_{T∩B}`` (sub-cell rule of
-``cutcell.py``); interface integrals use the exact arcs of ``arcs.py``.
+Volume integrals over ``T ∩ Omega_f`` are ``int_T - int_{T∩B_h}`` (sub-cell rule of
+``cutcell.py``, ``B_h`` the disk bounded by the zero level of the linearly
+interpolated distance on sub-triangles of size dx/4); interface integrals are on
+that same boundary ``Gamma_h`` (``arcs.segment_quadrature``), so the discrete
+divergence theorem holds exactly and the constants stay in the kernel (the
+gauge pins then do not perturb the flow).
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ import scipy.sparse as sp
 
 from ..geometry import Particles
 from ..squirmer import slip
-from .arcs import circle_quadrature
+from .arcs import segment_quadrature
 from .cutcell import disk_quadrature
 from . import mini, p2
 from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
@@ -47,10 +51,20 @@ class CutFEMMethod:
 
     name = "cutfem"
 
-    def __init__(self, fluid: FluidOperator, gamma_n: float = 20.0, gamma_u: float = 0.1, gamma_p: float = 0.1,
-                 m: int = 4, n_gauss: int = 4, solver: str = "auto", bubble_stab: bool = True):
+    # Nitsche and ghost-penalty parameters (gamma_n, gamma_u, gamma_p), chosen by measurement
+    # (README "Accuracy"): for P2, ghost penalties of 0.1 stiffen the narrow gap of a close
+    # pair by 2-3 %, 0.01 leaves it converged to 0.05 % at R/dx = 5; the mini element needs
+    # gamma_u = 0.1 to stay stable on small cuts.
+    DEFAULTS = {"p2": (20.0, 0.01, 0.01), "mini": (20.0, 0.1, 0.1)}
+
+    def __init__(self, fluid: FluidOperator, gamma_n: float | None = None, gamma_u: float | None = None,
+                 gamma_p: float | None = None, m: int = 4, n_gauss: int = 3, solver: str = "auto",
+                 bubble_stab: bool = True):
         self.fluid = fluid
-        self.gamma_n, self.gamma_u, self.gamma_p = gamma_n, gamma_u, gamma_p
+        d = self.DEFAULTS[fluid.element]
+        self.gamma_n = d[0] if gamma_n is None else gamma_n
+        self.gamma_u = d[1] if gamma_u is None else gamma_u
+        self.gamma_p = d[2] if gamma_p is None else gamma_p
         self.m, self.n_gauss = m, n_gauss
         self.bubble_stab = bubble_stab
         self.h = fluid.smesh.dx
@@ -76,7 +90,7 @@ class CutFEMMethod:
         inside, cut = [], []
         for i, c in enumerate(particles.x):
             q = disk_quadrature(F.smesh, F.V, F.area, c, R, "subcell", self.m)
-            a = circle_quadrature(F.smesh, F.V, F.G, c, R, self.n_gauss)
+            a = segment_quadrature(q, F.V, F.G, self.n_gauss)
             disks.append(q)
             arcs.append(a)
             inside.append(q.inside)
@@ -120,7 +134,7 @@ class CutFEMMethod:
             if len(a.w) == 0:
                 continue
             phi, D, _ = self.basis_at(a.lam, F.G[a.elem])
-            n = -a.r / particles.R  # normal of Omega_f, into the particle
+            n = a.normal  # normal of Omega_f on the discrete interface, into the particle
             # (D(phi) n): D stored as (xx, yy, sqrt2 xy)
             Dxy = D[:, :, 2] / np.sqrt(2.0)
             Dn = np.stack([D[:, :, 0] * n[:, None, 0] + Dxy * n[:, None, 1],
@@ -142,7 +156,11 @@ class CutFEMMethod:
             M = -np.einsum("qki,qli->qkl", S, T) - np.einsum("qki,qli->qkl", T, S) + (gN * mu / h) * np.einsum(
                 "qki,qli->qkl", T, T)
             M *= w[:, None, None]
+            # the slip at the radial projection, made tangential to the discrete interface
+            # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
             us = slip(a.phi, particles.theta[i], particles.alpha[i])
+            tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
+            us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
             f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
             g = np.concatenate([F.edofs[a.elem], np.broadcast_to(n_fluid + 3 * i + np.arange(3), (nq, 3))], axis=1)
             rows.append(np.repeat(g, nl, axis=1).ravel())
@@ -279,15 +297,33 @@ class CutFEMMethod:
         V = x[nf:].reshape(n, 3) if n else np.zeros((0, 3))
         v, omega = V[:, :2].copy(), V[:, 2].copy()
         if F.constraints.gauge_velocity:
+            # interiors move as v_i + omega_i x r + u_theta, of mean v_i; their areas are the
+            # quadrature's, so that fluid + interiors measure exactly |Omega| and a constant
+            # shift of the solution is removed exactly
+            areas = np.array([q.w.sum() for q in disks])
             mean = self._fluid_integral(u, u_b, disks, active_el, cut)
-            mean = (mean + np.pi * particles.R**2 * v.sum(axis=0)) / F.smesh.box.area
+            mean = (mean + areas @ v) / F.smesh.box.area
             u -= mean
             v -= mean
+        p -= self._fluid_mean_pressure(p, disks, active_el, cut)
         tm["velocities"] = time.perf_counter() - t0
         err = np.zeros(n)  # the squirming constraint is exact in the unknowns
         sol = FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
         sol.active_nodes = act_node
         return sol
+
+    def _fluid_mean_pressure(self, p, disks, active_el, cut):
+        """Mean of the P1 pressure over ``Omega_f`` (the pressure gauge)."""
+        F = self.fluid
+        red = F.smesh.node_map[F.smesh.t].T
+        el = np.nonzero(active_el)[0]
+        tot = (F.area[el] / 3) @ p[red[el]].sum(axis=1)
+        vol = F.area[el].sum()
+        for q in disks:
+            sel = np.isin(q.elem, cut)
+            tot -= q.w[sel] @ np.einsum("qk,qk->q", q.lam[sel], p[red[q.elem[sel]]])
+            vol -= q.w[sel].sum()
+        return tot / vol
 
     def _fluid_integral(self, u, u_b, disks, active_el, cut):
         """``int_{Omega_f} u_h``: whole active elements minus the disk parts of cut ones."""

@@ -1,0 +1,129 @@
+"""Cut-FEM (Nitsche + ghost penalty), the default method: the accuracy goals of issue 3.
+
+Asserted at R/dx = 5 (R = 0.05, grid 100: the paper's cells per radius, in a box
+that keeps CI fast); the same at R = 0.015, grid 350, is in
+``benchmarks/accuracy.py`` and the README.
+"""
+
+import numpy as np
+import pytest
+
+from conftest import body_frame, cutfem, fluid_el, one, richardson
+from squirm.fem.faces import interior_faces, p1_jumps, p2_jumps
+from squirm.fem.mesh import structured_mesh
+from squirm.geometry import Box, Particles
+
+R = 0.05
+EXACT = 0.496073  # biperiodic unit box, R = 0.05 (DESIGN §2)
+CHANNEL = ((True, False), (0.0, 0.0))
+SHEAR = ((True, False), (-0.5, 0.5))
+
+
+@pytest.fixture(scope="module")
+def m100():
+    return cutfem(100)
+
+
+def test_p2_operator_matches_scikit_fem():
+    for periodic in [(True, True), (True, False), (False, False)]:
+        F = fluid_el(10, "p2", periodic)
+        mine = F.scatter(np.arange(F.smesh.n_elements), F.C_loc[F.smesh.etype])
+        assert np.abs(mine - F.data).max() < 1e-12 * np.abs(F.data).max()
+
+
+def test_face_jumps_vanish_for_global_polynomials():
+    sm = structured_mesh(Box(1.0, 1.0, (False, False)), 7)
+    F = fluid_el(7, "p2", (False, False))
+    faces = interior_faces(sm)
+    x, y = sm.p
+    nodes, c = p1_jumps(faces, F.G, sm.node_map[sm.t].T)
+    assert np.abs((c * (0.3 * x - 1.2 * y)[nodes]).sum(1)).max() < 1e-12
+    e = F.edge_nodes
+    xn = np.concatenate([x, 0.5 * (x[e[:, 0]] + x[e[:, 1]])])
+    yn = np.concatenate([y, 0.5 * (y[e[:, 0]] + y[e[:, 1]])])
+    q = xn**2 + 0.5 * xn * yn - yn**2 + xn
+    nodes, c1, c2 = p2_jumps(faces, F.G, F.edofs[:, :6])
+    assert np.abs(np.einsum("fgk,fk->fg", c1, q[nodes])).max() < 1e-10
+    assert np.abs((c2 * q[nodes]).sum(1)).max() < 1e-9
+
+
+def test_couette_flow_is_exact_with_p2():
+    from squirm.fem.penalty import PenaltyMethod  # noqa: F401  (same constraints machinery)
+
+    m = cutfem(12, "p2", *SHEAR)
+    s = m.solve(Particles(np.zeros((0, 2)), [], [], R))
+    y = m.fluid.smesh.p[1]
+    assert np.abs(s.u[m.fluid.smesh.node_map, 0] - 0.5 * (2 * y - 1)).max() < 1e-12
+
+
+def test_passive_particle_in_fluid_at_rest_stays_at_rest(m100):
+    s = m100.solve(one((0.41, 0.57), alpha=0.0, R=R))
+    assert np.abs(s.v).max() < 1e-13 and abs(s.omega[0]) < 1e-12
+
+
+def test_isolated_speed_within_one_percent_and_no_transverse_velocity(m100):
+    s = m100.solve(one(R=R))
+    speed, trans = body_frame(s.v[0], 0.0)
+    assert abs(speed - EXACT) / EXACT < 0.01  # goal; measured 0.075 %
+    assert abs(trans) / speed < 0.005  # goal; measured 0.004 %
+
+
+def test_speed_converges_at_least_first_order():
+    e50 = abs(body_frame(cutfem(50).solve(one(R=R)).v[0], 0)[0] - EXACT)
+    e100 = abs(body_frame(cutfem(100).solve(one(R=R)).v[0], 0)[0] - EXACT)
+    assert np.log2(e50 / e100) > 1.0  # measured 3.5
+
+
+def test_isotropy_to_half_a_percent(m100):
+    sp = []
+    for t in np.linspace(0, np.pi, 5)[:-1] + 0.1:
+        s = m100.solve(one(theta=t, R=R))
+        speed, trans = body_frame(s.v[0], t)
+        sp.append(speed)
+        assert abs(trans) / speed < 0.005
+    sp = np.array(sp)
+    assert np.ptp(sp) / sp.mean() < 0.005
+
+
+@pytest.mark.parametrize("direction", [(1.0, 0.0), (1.0, 1.0)])
+def test_smooth_velocity_when_moved_across_a_cell(m100, direction):
+    d = np.array(direction) / np.linalg.norm(direction)
+    dx = m100.fluid.smesh.dx
+    v = np.array([m100.solve(one(np.array([0.5, 0.5]) + k * dx / 20 * d, R=R)).v[0] for k in range(0, 21, 2)])
+    assert np.ptp(v[:, 0]) / v[:, 0].mean() < 0.005
+    assert np.abs(v[:, 1]).max() / v[:, 0].mean() < 0.005
+
+
+def test_particle_straddling_a_periodic_corner_moves_like_one_at_the_centre(m100):
+    """The same position relative to the mesh, 49 cells apart: the velocities agree."""
+    a = m100.solve(one((0.503, 0.507), theta=0.4, R=R))
+    b = m100.solve(one((0.013, 0.997), theta=0.4, R=R))
+    assert np.abs(a.v - b.v).max() < 1e-9 and abs(a.omega[0] - b.omega[0]) < 1e-8
+
+
+def _omega(grid, case):
+    if case[0] == "pair":
+        D = case[1]
+        s = cutfem(grid).solve(Particles([[0.5, 0.5 - D * R / 2], [0.5, 0.5 + D * R / 2]], 0.0, 1.0, R))
+        assert abs(s.omega[0] + s.omega[1]) < 1e-6 * abs(s.omega[1])  # mirror symmetry
+        return s.omega[1]
+    if case[0] == "wall":
+        return cutfem(grid, "p2", *CHANNEL).solve(one((0.5, case[1] * R), R=R)).omega[0]
+    return cutfem(grid, "p2", *SHEAR).solve(one((0.5, 0.5), alpha=0.0, R=R)).omega[0]
+
+
+@pytest.mark.parametrize("case, tol", [(("pair", 2.5), 0.03), (("pair", 3.0), 0.03), (("wall", 1.5), 0.03),
+                                        (("wall", 2.0), 0.03), (("shear", None), 0.01)])
+def test_interactions_within_goal_of_the_extrapolated_value(case, tol):
+    """Angular velocities at R/dx = 5 against the Richardson extrapolation from R/dx = 5
+    and 7.5 (second order: the observed order of the speed is higher, so this is
+    conservative; benchmarks/accuracy.py has the three-grid study)."""
+    w100, w150 = _omega(100, case), _omega(150, case)
+    ref = richardson(w100, w150, 1.5)
+    assert abs(w100 - ref) / abs(ref) < tol
+    if case[0] == "pair":
+        assert w100 > 0  # the upper squirmer turns away from the lower one (outwards)
+    if case[0] == "wall":
+        assert w100 > 0  # turns away from the wall below
+    if case[0] == "shear":
+        assert abs(w100 + 0.5) < 0.01  # -gamma_dot/2 up to finite-size corrections
