@@ -21,15 +21,16 @@ from .fem.penalty import EPS_RANGE, PenaltyMethod
 from .fem.solvers import BACKENDS
 from .geometry import Box, Particles
 
-METHODS = ("cutfem", "penalty")
+METHODS = ("cutfem", "penalty", "lagrange")
 ELEMENT_CHOICES = ("auto", "p2", "mini")
 
 
 def element_of(c: "Common") -> str:
-    """``auto``: Taylor-Hood P2/P1 for cut-FEM, the mini element for the penalty method."""
+    """``auto``: the mini element for the paper's two methods (penalty, lagrange), Taylor-Hood
+    P2/P1 for cut-FEM."""
     if c.element != "auto":
         return c.element
-    return "mini" if c.method == "penalty" else "p2"
+    return "p2" if c.method == "cutfem" else "mini"
 BOUNDARIES = ("periodic", "walls")
 
 
@@ -144,6 +145,10 @@ def build_method(box: Box, c: Common):
         from .fem.cutfem import CutFEMMethod
 
         return CutFEMMethod(fluid, m=c.subcells, solver=c.solver)
+    if c.method == "lagrange":
+        from .fem.lagrange import LagrangeMethod
+
+        return LagrangeMethod(fluid, solver=c.solver)
     raise InputError("--method", f"unknown method {c.method!r}")  # pragma: no cover - checked earlier
 
 
