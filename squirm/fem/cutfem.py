@@ -78,6 +78,14 @@ class CutFEMMethod:
             self.u_stencil = p2_jumps(self.faces, fluid.G, fluid.edofs[:, :6])
         else:
             self.u_stencil = self.p_stencil
+        # positions of the scalar velocity nodes (vertices, then P2 edge midpoints)
+        xr = np.zeros((fluid.nr, 2))
+        xr[fluid.smesh.node_map] = fluid.smesh.p.T
+        if self.p2:
+            en = fluid.edge_nodes
+            d = fluid.smesh.box.minimum_image(xr[en[:, 1]] - xr[en[:, 0]])
+            xr = np.vstack([xr, xr[en[:, 0]] + 0.5 * d])
+        self.node_x = xr
         self.solver_name = solver
         self.solver = None
         self._pattern = None
@@ -306,11 +314,25 @@ class CutFEMMethod:
             u -= mean
             v -= mean
         p -= self._fluid_mean_pressure(p, disks, active_el, cut)
+        self._fill_interiors(u, particles, v, omega)
         tm["velocities"] = time.perf_counter() - t0
         err = np.zeros(n)  # the squirming constraint is exact in the unknowns
         sol = FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
         sol.active_nodes = act_node
         return sol
+
+    def _fill_interiors(self, u, particles, v, omega):
+        """Nodal velocities inside the disks set to the particle's motion ``v + omega e_z x r + u_theta``
+        (the values there are not part of the fluid solution; this is what output shows)."""
+        from ..squirmer import u_theta
+
+        box = self.fluid.smesh.box
+        for i, c in enumerate(particles.x):
+            r = box.minimum_image(self.node_x - c)
+            k = np.nonzero(np.einsum("kd,kd->k", r, r) < particles.R**2)[0]
+            rk = r[k]
+            u[k] = v[i] + omega[i] * np.stack([-rk[:, 1], rk[:, 0]], axis=1) + u_theta(
+                rk, np.zeros(2), particles.theta[i], particles.alpha[i], particles.R)
 
     def _fluid_mean_pressure(self, p, disks, active_el, cut):
         """Mean of the P1 pressure over ``Omega_f`` (the pressure gauge)."""
