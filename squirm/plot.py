@@ -31,6 +31,18 @@ def _particles(ax, x, theta, R, edges):
                 ax.plot([cx + sx, cx + sx + R * np.cos(th)], [cy + sy, cy + sy + R * np.sin(th)], "k-", lw=0.8)
 
 
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def _axes_box(ax):
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [box units]")
+    ax.set_ylabel("y [box units]")
+
+
 def field(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
     """Speed colour map and velocity arrows at saved field snapshot ``k`` (paper Fig. 2)."""
     if "velocity" not in d["fields"]:
@@ -56,14 +68,9 @@ def field(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
     _particles(ax, pos["value"][i], d["orientation"]["value"][i], float(d["radius"][0]), d["box"]["edges"])
     ax.set_xlim(0, d["box"]["edges"][0])
     ax.set_ylim(0, d["box"]["edges"][1])
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [box units]")
-    ax.set_ylabel("y [box units]")
+    _axes_box(ax)
     ax.set_title(f"velocity at step {step}, t = {fv['time'][k]:.4g}\n{_caption(d)}", fontsize=8)
-    path = out / f"field_{step:06d}.{fmt}"
-    fig.savefig(path, dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, out / f"field_{step:06d}.{fmt}")
 
 
 def trajectories(d: dict, out: Path, n_max: int = 15, fmt: str = "png") -> Path:
@@ -74,14 +81,9 @@ def trajectories(d: dict, out: Path, n_max: int = 15, fmt: str = "png") -> Path:
     for i in range(min(n_max, X.shape[1])):
         ax.plot(X[:, i, 0], X[:, i, 1], "-", lw=1)
         ax.plot(X[0, i, 0], X[0, i, 1], "o", ms=3, color="k")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [box units]")
-    ax.set_ylabel("y [box units]")
+    _axes_box(ax)
     ax.set_title(f"trajectories, t in [0, {d['position']['time'][-1]:.4g}]\n{_caption(d)}", fontsize=8)
-    path = out / f"trajectories.{fmt}"
-    fig.savefig(path, dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return _save(fig, out / f"trajectories.{fmt}")
 
 
 def plot_file(path: str | Path, kind: str = "all", out: str | Path | None = None, step: int = -1,

@@ -75,14 +75,15 @@ def strain_vec(Dxx, Dyy, Dxy):
     return np.stack([Dxx, Dyy, SQ2 * Dxy], axis=-1)
 
 
-def fluid_local(V: np.ndarray, mu: float = 1.0):
+def fluid_local(V: np.ndarray, mu: float = 1.0, basis=None):
     """Local matrices of one element with vertices ``V`` (3, 2) over the whole element.
 
-    ``A = 2 mu int_T D(phi_k):D(phi_l)`` (8x8) and ``Bdiv = int_T q_a div phi_k`` (3x8).
+    ``A = 2 mu int_T D(phi_k):D(phi_l)`` (8x8) and ``Bdiv = int_T q_a div phi_k`` (3x8),
+    for this module's basis or the ``basis`` function given (same signature as ``basis_at``).
     """
     _, G, area = element_geometry(V.T, np.arange(3)[:, None])
     lam = QUAD4_L
-    _, D, div = basis_at(lam, np.repeat(G, len(lam), axis=0))
+    _, D, div = (basis or basis_at)(lam, np.repeat(G, len(lam), axis=0))
     w = QUAD4_W * area[0]
     A = 2 * mu * np.einsum("q,qki,qli->kl", w, D, D)
     Bdiv = np.einsum("q,qa,qk->ak", w, lam, div)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mini import QUAD4_L, QUAD4_W, SQ2, element_geometry
+from . import mini
+from .mini import SQ2
 
 N_VEL = 12
 EDGES = ((0, 1), (1, 2), (2, 0))
@@ -54,9 +55,4 @@ def basis_at(lam: np.ndarray, G: np.ndarray):
 
 def fluid_local(V: np.ndarray, mu: float = 1.0):
     """``A = 2 mu int_T D:D`` (12x12) and ``Bdiv = int_T q div phi`` (3x12) on one element."""
-    _, G, area = element_geometry(V.T, np.arange(3)[:, None])
-    _, D, div = basis_at(QUAD4_L, np.repeat(G, len(QUAD4_L), axis=0))
-    w = QUAD4_W * area[0]
-    A = 2 * mu * np.einsum("q,qki,qli->kl", w, D, D)
-    Bdiv = np.einsum("q,qa,qk->ak", w, QUAD4_L, div)
-    return A, Bdiv
+    return mini.fluid_local(V, mu, basis=basis_at)
