@@ -26,7 +26,7 @@ def test_run_file_round_trips(tmp_path):
     assert np.allclose(x[1], x[0] + 0.01 * d["velocity"]["value"][0], atol=1e-15)
     assert np.allclose(d["orientation"]["value"][1], 0.3 + 0.01 * d["angular_velocity"]["value"][0])
     p = d["parameters"]
-    assert p["grid"] == 40 and p["eps"] == 1e-3 and p["method"] == "penalty" and p["seed"] == 0
+    assert p["grid"] == 40 and p["eps"] == 1e-3 and p["method"] == "cutfem" and p["seed"] == 0
     assert abs(p["h"] - np.hypot(1 / 40, 1 / 40)) < 1e-15 and "code_version" in p
     assert list(d["fields"]["velocity"]["step"]) == [0, 2]
     assert d["fields"]["velocity"]["value"].shape == (2, d["mesh"]["nodes"].shape[0], 2)
