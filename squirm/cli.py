@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import sys
 import warnings
 from pathlib import Path
@@ -12,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from . import __version__
-from .scenes import Common, InputError, output_path, single
+from .scenes import Common, InputError, output_path, pair, single, suspension, wall
 
 try:  # typer >= 0.2x vendors click
     from typer._click import exceptions as _cx
@@ -32,8 +34,8 @@ Grid = Annotated[int, typer.Option(help="Mesh cells per unit length; cell size d
 Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
 Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
 Eps = Annotated[float, typer.Option(help="Penalty parameter eps of eq. (14) [dimensionless], in [1e-10, 1e-1], --method penalty only. Paper: 1e-3.")]
-MethodOpt = Annotated[str, typer.Option("--method", help="Squirming constraint: cutfem (fluid outside the disks, Nitsche; default) or penalty (paper eq. 14).")]
-ElementOpt = Annotated[str, typer.Option("--element", help="Finite element: auto (p2 for cutfem, mini for penalty), p2 (Taylor-Hood P2/P1), mini (P1+bubble/P1).")]
+MethodOpt = Annotated[str, typer.Option("--method", help="Squirming constraint: cutfem (fluid outside the disks, Nitsche; default), penalty (paper eq. 14) or lagrange (paper §4.2, multipliers + Uzawa).")]
+ElementOpt = Annotated[str, typer.Option("--element", help="Finite element: auto (p2 for cutfem, mini for penalty and lagrange), p2 (Taylor-Hood P2/P1), mini (P1+bubble/P1).")]
 Dt = Annotated[float, typer.Option(help="Time step [box length / velocity unit].")]
 Steps = Annotated[Optional[int], typer.Option(help="Number of time steps (ignored when --t-end is given).")]
 TEnd = Annotated[Optional[float], typer.Option("--t-end", help="Final time [time units]; steps = ceil(t_end / dt).")]
@@ -48,8 +50,45 @@ Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (PARDISO i
 SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity and pressure every N steps (0: never).")]
 
 
-def _common(**kw) -> Common:
-    return Common(**kw)
+ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
+
+# name -> (annotation, default); defaults may be overridden per scene
+COMMON_OPTIONS = {
+    "grid": (Grid, 100), "radius": (Radius, 0.05), "alpha": (Alpha, 1.0), "eps": (Eps, 1e-3),
+    "method": (MethodOpt, "cutfem"), "element": (ElementOpt, "auto"), "dt": (Dt, 0.005), "steps": (Steps, 10),
+    "t_end": (TEnd, None), "seed": (Seed, 0), "out_path": (Out, None), "overwrite": (Overwrite, False),
+    "quiet": (Quiet, False), "mesh": (MeshOpt, "diagonal"), "cut_rule": (CutRule, "subcell"),
+    "subcells": (Subcells, 4), "solver": (Solver, "auto"), "save_fields": (SaveFields, 0),
+    "contact": (ContactOpt, "osqp"),
+}
+OUTPUT_KEYS = ("out_path", "overwrite", "quiet")
+
+
+def scene_command(name: str, help_defaults: str = "", **defaults):
+    """Register ``squirm run NAME`` with the scene's own options plus every shared one.
+
+    The wrapped function receives ``common`` (a ``Common``) and the output options
+    ``out_path``, ``overwrite``, ``quiet`` besides its own parameters.
+    """
+    def deco(fn):
+        own = [p for p in inspect.signature(fn, eval_str=True).parameters.values() if p.name not in ("common", *OUTPUT_KEYS)]
+        shared = []
+        for key, (ann, default) in COMMON_OPTIONS.items():
+            default = defaults.get(key, default)
+            if key == "out_path":
+                default = Path(f"outputs/{name}.h5")
+            shared.append(inspect.Parameter(key, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
+
+        @functools.wraps(fn)
+        def wrapper(**kw):
+            out_kw = {k: kw.pop(k) for k in OUTPUT_KEYS}
+            common = Common(**{k: kw.pop(k) for k in list(kw) if k in COMMON_OPTIONS})
+            return fn(common=common, **out_kw, **kw)
+
+        wrapper.__signature__ = inspect.Signature(own + shared)
+        return run_app.command(name)(wrapper)
+
+    return deco
 
 
 def _fail(msg: str, code: int = 2):
@@ -74,32 +113,71 @@ def _print_summary(rows, title):
     out.print(t)
 
 
-@run_app.command("single")
-def run_single(
-    position: Annotated[Optional[str], typer.Option(help="Centre X,Y [box units]; default the box centre.")] = None,
-    theta: Annotated[float, typer.Option(help="Orientation theta [radians]; swims along (cos, sin).")] = 0.0,
-    boundary: Annotated[str, typer.Option(help="periodic (biperiodic box) or walls (closed box, no-slip).")] = "periodic",
-    grid: Grid = 100, radius: Radius = 0.05, alpha: Alpha = 1.0, eps: Eps = 1e-3, method: MethodOpt = "cutfem",
-    element: ElementOpt = "auto",
-    dt: Dt = 0.005, steps: Steps = 10, t_end: TEnd = None, seed: Seed = 0,
-    out_path: Out = Path("outputs/single.h5"), overwrite: Overwrite = False, quiet: Quiet = False,
-    mesh: MeshOpt = "diagonal", cut_rule: CutRule = "subcell", subcells: Subcells = 4, solver: Solver = "auto",
-    save_fields: SaveFields = 0,
-):
-    """One squirmer in the unit box (paper §6.2, Fig. 2)."""
-    from .runner import run_scene, single_summary
+def _execute(scene, out_path, overwrite, quiet, summary):
+    from .runner import run_scene
 
-    c = _common(grid=grid, radius=radius, alpha=alpha, eps=eps, method=method, element=element, dt=dt, steps=steps, t_end=t_end,
-                seed=seed, mesh=mesh, cut_rule=cut_rule, subcells=subcells, solver=solver, save_fields=save_fields)
-    pos = _parse_pair(position, "--position") if position else None
-    scene = single(c, pos, theta, boundary)
     path = output_path(out_path, overwrite)
     res = run_scene(scene, path, quiet=quiet, console=err)
     if not quiet:
-        _print_summary(single_summary(scene, res), f"squirm run single -> {path}")
+        _print_summary(summary(scene, res), f"squirm run {scene.name} -> {path}")
     if res.interrupted:
         err.print(f"interrupted after {res.steps} steps; {path} holds them", markup=False)
         raise typer.Exit(130)
+
+
+@scene_command("single")
+def run_single(
+    common: Common,
+    out_path: Path, overwrite: bool, quiet: bool,
+    position: Annotated[Optional[str], typer.Option(help="Centre X,Y [box units]; default the box centre.")] = None,
+    theta: Annotated[float, typer.Option(help="Orientation theta [radians]; swims along (cos, sin).")] = 0.0,
+    boundary: Annotated[str, typer.Option(help="periodic (biperiodic box) or walls (closed box, no-slip).")] = "periodic",
+):
+    """One squirmer in the unit box (paper §6.2, Fig. 2)."""
+    from .runner import single_summary
+
+    pos = _parse_pair(position, "--position") if position else None
+    _execute(single(common, pos, theta, boundary), out_path, overwrite, quiet, single_summary)
+
+
+@scene_command("pair")
+def run_pair(
+    common: Common,
+    out_path: Path, overwrite: bool, quiet: bool,
+    distance: Annotated[float, typer.Option(help="Centre-to-centre distance D [radii]; squirmers at (0.5, 0.5 -/+ D R/2), theta = 0.")] = 3.0,
+):
+    """Two squirmers side by side in the biperiodic unit box (paper §6.2, Fig. 4)."""
+    from .runner import interaction_summary
+
+    _execute(pair(common, distance), out_path, overwrite, quiet, interaction_summary)
+
+
+@scene_command("wall")
+def run_wall(
+    common: Common,
+    out_path: Path, overwrite: bool, quiet: bool,
+    distance: Annotated[float, typer.Option(help="Centre-to-wall distance D [radii]; squirmer at (0.5, D R).")] = 2.0,
+    theta: Annotated[float, typer.Option(help="Orientation theta [radians]; 0 swims parallel to the wall.")] = 0.0,
+):
+    """One squirmer near a no-slip wall; walls at y = 0 and y = 1, periodic in x (paper §6.2, Fig. 3)."""
+    from .runner import interaction_summary
+
+    _execute(wall(common, distance, theta), out_path, overwrite, quiet, interaction_summary)
+
+
+@scene_command("suspension", grid=350, radius=0.015)
+def run_suspension(
+    common: Common,
+    out_path: Path, overwrite: bool, quiet: bool,
+    n: Annotated[Optional[int], typer.Option("--n", help="Number of squirmers (paper: 100 dilute, 300 dense).")] = None,
+    fraction: Annotated[Optional[float], typer.Option(help="Area fraction N pi R^2 / |box| instead of --n.")] = None,
+    init: Annotated[Optional[Path], typer.Option(help="CSV file, one particle per line: x,y,theta [box units, radians].")] = None,
+    passive: Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")] = False,
+):
+    """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7); paper defaults grid 350, R 0.015."""
+    from .runner import suspension_summary
+
+    _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet, suspension_summary)
 
 
 @app.command("plot")

@@ -20,7 +20,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from .io import Writer
 from .scenes import Scene, build_method
 from .squirmer import reference_speed, swim_direction
-from .stepper import Simulation
+from .stepper import Simulation, min_gap
 
 
 @dataclass
@@ -60,7 +60,12 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
     params = scene.parameters()
     params.update(h=smesh.h, dx=smesh.dx, n_dof=method.fluid.n_dof, solver_backend=c.solver,
                   element_used=method.fluid.element, mu=method.fluid.mu, n_particles=len(scene.particles))
-    sim = Simulation(scene.box, scene.particles, method, c.dt)
+    contacts = None
+    if len(scene.particles) > 1 or not all(scene.box.periodic):  # nothing to collide with otherwise
+        from .contact import Contacts
+
+        contacts = Contacts(h=smesh.h, solver=c.contact)
+    sim = Simulation(scene.box, scene.particles, method, c.dt, project=contacts)
     n = c.n_steps()
     records = []
     interrupted = False
@@ -80,14 +85,20 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
                     "constraint_error": sol.constraint_error,
                     "solve_residual": sol.residual,
                 }
+                contact_s = 0.0
+                if contacts is not None:
+                    obs["active_contacts"] = contacts.active
+                    contact_s = contacts.seconds
                 w.record(rec, obs)
                 if c.save_fields and rec.step % c.save_fields == 0:
                     w.field("velocity", rec.step, rec.time, sol.u[smesh.node_map])
                     w.field("pressure", rec.step, rec.time, sol.p[smesh.node_map])
                 w.flush()
-                records.append({"v": rec.v, "omega": rec.omega, "step_time": rec.step_time,
+                records.append({"v": rec.v, "omega": rec.omega, "step_time": rec.step_time, "contact_s": contact_s,
+                                "active": contacts.active if contacts is not None else 0,
                                 "constraint_error": sol.constraint_error, "residual": sol.residual,
-                                "theta": rec.particles.theta, "timings": sol.timings, "min_gap": rec.min_gap})
+                                "theta": rec.particles.theta, "x": rec.particles.unwrapped(scene.box),
+                                "timings": sol.timings, "min_gap": rec.min_gap})
                 speed = float(np.max(np.linalg.norm(rec.v, axis=1))) if len(rec.v) else 0.0
                 progress.update(task, advance=1, info=f"max speed {speed:.4g}  {rec.step_time:.2f} s/step")
                 if flag["sig"] is not None:
@@ -95,7 +106,10 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
                     break
             w.configuration(sim.step_index, sim.time, sim.particles)
             w.flush()
-    return RunResult(Path(out), len(records), interrupted, records, smesh.h, smesh.dx, setup)
+    res = RunResult(Path(out), len(records), interrupted, records, smesh.h, smesh.dx, setup)
+    res.final = sim.particles
+    res.min_gap_final = min_gap(scene.box, sim.particles)
+    return res
 
 
 def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
@@ -126,10 +140,38 @@ def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
     return rows
 
 
+def interaction_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
+    """Rows for ``pair`` and ``wall``: initial angular velocities, orientation change, gaps."""
+    r0 = result.records[0]
+    th0 = result.records[0]["theta"]
+    th1 = result.final.theta
+    gaps = [r["min_gap"] for r in result.records] + [result.min_gap_final]
+    rows = [("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}")]
+    for i in range(len(th0)):
+        rows.append((f"particle {i}: omega at step 0", f"{float(r0['omega'][i]):+.5g}"))
+        rows.append((f"particle {i}: theta change", f"{float(th1[i] - th0[i]):+.4g} rad"))
+    rows += [("gap: initial -> final", f"{gaps[0]:.4g} -> {gaps[-1]:.4g}"),
+             ("gap never decreased", "yes" if np.all(np.diff(gaps) >= -1e-12) else "no")]
+    return rows + time_rows(result)
+
+
+def suspension_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
+    act = np.array([r["active"] for r in result.records])
+    gaps = np.array([r["min_gap"] for r in result.records] + [result.min_gap_final])
+    rows = [("particles", f"{len(scene.particles)}"),
+            ("area fraction", f"{scene.extra['area_fraction']:.4f}"),
+            ("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}"),
+            ("contact-active steps", f"{int((act > 0).sum())} of {len(act)}"),
+            ("smallest gap over the run (h)", f"{gaps.min():.4g} ({result.h:.4g})")]
+    return rows + time_rows(result)
+
+
 def time_rows(result: RunResult) -> list[tuple[str, str]]:
     st = np.array([r["step_time"] for r in result.records])
-    later = st[1:] if len(st) > 1 else st  # step 0 carries the one-off symbolic analysis
+    cs = np.array([r.get("contact_s", 0.0) for r in result.records])
+    later = slice(1, None) if len(st) > 1 else slice(None)  # step 0 carries the one-off symbolic analysis
     return [("setup (mesh, fluid operator)", f"{result.setup_time:.2f} s"),
-            ("time per step (median, after step 0)", f"{np.median(later):.3f} s"),
+            ("time per step (median, after step 0)", f"{np.median(st[later]):.3f} s"),
+            ("  of which contacts (median)", f"{np.median(cs[later]):.4f} s"),
             ("steps", f"{result.steps}"),
             ("h (longest edge) / dx", f"{result.h:.4g} / {result.dx:.4g}")]

@@ -20,6 +20,7 @@ from .fem.mesh import PATTERNS, structured_mesh
 from .fem.penalty import EPS_RANGE, PenaltyMethod
 from .fem.solvers import BACKENDS
 from .geometry import Box, Particles
+from .placement import PlacementError, check_configuration, random_placement, read_init
 
 METHODS = ("cutfem", "penalty", "lagrange")
 ELEMENT_CHOICES = ("auto", "p2", "mini")
@@ -62,6 +63,7 @@ class Common:
     subcells: int = 4
     solver: str = "auto"
     save_fields: int = 0
+    contact: str = "osqp"
 
     def n_steps(self) -> int:
         if self.t_end is not None:
@@ -109,6 +111,10 @@ def check_common(c: Common) -> None:
         raise InputError("--subcells", f"must be in [1, 16] (got {c.subcells})")
     if c.solver not in BACKENDS:
         raise InputError("--solver", f"must be one of {', '.join(BACKENDS)} (got {c.solver!r})")
+    from .contact import SOLVERS
+
+    if c.contact not in SOLVERS:
+        raise InputError("--contact", f"must be one of {', '.join(SOLVERS)} (got {c.contact!r})")
     if c.save_fields < 0:
         raise InputError("--save-fields", f"must be >= 0 (got {c.save_fields})")
     cells = 2 * c.radius * c.grid
@@ -116,7 +122,7 @@ def check_common(c: Common) -> None:
         raise InputError("--radius", f"a diameter spans {cells:.1f} cells; at least 4 are needed (raise --grid)")
     if cells < 8:
         expect = ("tens of percent (measured +31% at 10 cells)" if c.method == "penalty" else
-                  "about 1% in speed (measured 0.85% at 5 cells, P2 cut-FEM)" if element_of(c) == "p2" else
+                  "about 0.6% in speed (measured at 5 cells, P2 cut-FEM)" if element_of(c) == "p2" else
                   "about 8% in speed (measured at 5 cells, mini cut-FEM)")
         warnings.warn(f"a diameter spans only {cells:.1f} cells (< 8): expect errors of {expect}; "
                       "see README 'Accuracy of the methods'", stacklevel=2)
@@ -170,6 +176,69 @@ def single(c: Common, position: tuple[float, float] | None = None, theta: float 
     P = Particles([pos], theta, c.alpha, c.radius)
     check_placement(box, P, mesh_size(box, c))
     return Scene("single", box, P, c, {"boundary": boundary, "theta0": theta, "position0": list(pos)})
+
+
+def _checked(box: Box, x, theta, alpha, R, h, option: str) -> Particles:
+    try:
+        check_configuration(box, np.asarray(x, dtype=float).reshape(-1, 2), R, h)
+    except PlacementError as e:
+        raise InputError(option, str(e)) from None
+    return Particles(x, theta, alpha, R)
+
+
+def pair(c: Common, distance: float = 3.0) -> Scene:
+    """Two squirmers at ``(0.5, 0.5 -/+ D R/2)``, both ``theta = 0``, biperiodic (paper §6.2, Fig. 4)."""
+    check_common(c)
+    box = Box(1.0, 1.0, (True, True))
+    R = c.radius
+    x = [[0.5, 0.5 - distance * R / 2], [0.5, 0.5 + distance * R / 2]]
+    P = _checked(box, x, 0.0, c.alpha, R, mesh_size(box, c), "--distance")
+    return Scene("pair", box, P, c, {"distance": distance})
+
+
+def wall(c: Common, distance: float = 2.0, theta: float = 0.0) -> Scene:
+    """One squirmer at ``(0.5, D R)`` between no-slip walls ``y = 0, 1``, periodic in x (Fig. 3)."""
+    check_common(c)
+    box = Box(1.0, 1.0, (True, False))
+    R = c.radius
+    P = _checked(box, [[0.5, distance * R]], theta, c.alpha, R, mesh_size(box, c), "--distance")
+    return Scene("wall", box, P, c, {"distance": distance, "theta0": theta})
+
+
+def suspension(c: Common, n: int | None = None, fraction: float | None = None, init: Path | None = None,
+               passive: bool = False) -> Scene:
+    """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7)."""
+    check_common(c)
+    box = Box(1.0, 1.0, (True, True))
+    R = c.radius
+    h = mesh_size(box, c)
+    alpha = 0.0 if passive else c.alpha
+    rng = np.random.default_rng(c.seed)
+    if init is not None:
+        try:
+            x, theta = read_init(init)
+        except PlacementError as e:
+            raise InputError("--init", str(e)) from None
+        P = _checked(box, x, theta, alpha, R, h, "--init")
+    else:
+        if n is None and fraction is None:
+            raise InputError("--n", "give --n N or --fraction F")
+        if n is not None and fraction is not None:
+            raise InputError("--fraction", "give --n or --fraction, not both")
+        if fraction is not None:
+            if not 0 < fraction < 0.9:
+                raise InputError("--fraction", f"must be in (0, 0.9) (got {fraction:g})")
+            n = max(1, int(round(fraction * box.area / (np.pi * R**2))))
+        if n < 1:
+            raise InputError("--n", f"must be >= 1 (got {n})")
+        try:
+            x = random_placement(box, n, R, h, rng)
+        except PlacementError as e:
+            raise InputError("--fraction" if fraction is not None else "--n", str(e)) from None
+        P = Particles(x, rng.uniform(0, 2 * np.pi, len(x)), alpha, R)
+    frac = len(P) * np.pi * R**2 / box.area
+    return Scene("suspension", box, P, c, {"n": len(P), "area_fraction": frac, "passive": passive,
+                                           "init": str(init) if init else "none"})
 
 
 def output_path(path: Path, overwrite: bool) -> Path:

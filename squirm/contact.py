@@ -1,0 +1,174 @@
+"""Contacts: projection of the translational velocities onto the admissible set.
+
+Paper eq. (22) with the margin ``h`` of §6.1 (Maury 2006)::
+
+    V = argmin 1/2 |V - V*|^2   subject to   D_k + dt G_k . V >= h   for every gap k,
+
+``D_ij = |x_i - x_j| - 2R`` (minimum image) with ``G_ij . V = e_ij . (v_j - v_i)``,
+``e_ij`` the unit vector from i to j, and ``D = y_i - R`` (``G . V = v_y``) for the
+wall ``y = 0`` and its mirror images for the other walls.  Only gaps that can
+reach ``h`` within the step are kept (a neighbour search with ``cKDTree``); with
+none, the QP is not called.  Rotations are not projected (frictionless).
+
+Solvers: OSQP (tolerances 1e-12, polishing, warm start from the previous step's
+multipliers of the same gaps) and the paper's Uzawa iteration on the dual,
+``lambda <- max(0, lambda + rho (b - G V(lambda)))``, ``V(lambda) = V* + G^T lambda``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from .geometry import Box, Particles
+
+SOLVERS = ("osqp", "uzawa")
+
+
+@dataclass
+class Gaps:
+    """Linearised constraints ``G V >= b``; ``keys`` name each gap for warm starts."""
+
+    G: sp.csr_matrix
+    b: np.ndarray
+    D: np.ndarray
+    keys: list
+
+
+def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: float) -> Gaps:
+    """The gaps that can come within ``h`` during the step (with a factor-2 safety)."""
+    n = len(x)
+    vmax = float(np.max(np.linalg.norm(v, axis=1))) if n else 0.0
+    reach = h + 2.0 * (2.0 * dt * vmax) + 1e-12
+    rows, cols, vals, b, D, keys = [], [], [], [], [], []
+    k = 0
+    if n > 1:
+        L = box.lengths
+        per = np.array(box.periodic)
+        size = np.where(per, L, 3.0 * L)  # a non-periodic axis never wraps
+        xt = np.where(per, np.mod(x, L), x + L)
+        tree = cKDTree(xt, boxsize=size)
+        pairs = tree.query_pairs(2 * R + reach, output_type="ndarray")
+        if len(pairs):
+            i, j = pairs[:, 0], pairs[:, 1]
+            d = box.minimum_image(x[j] - x[i])
+            dist = np.linalg.norm(d, axis=1)
+            e = d / dist[:, None]
+            m = len(i)
+            r = np.arange(m)
+            rows += [np.repeat(r, 2), np.repeat(r, 2)]
+            cols += [np.stack([2 * i, 2 * i + 1], 1).ravel(), np.stack([2 * j, 2 * j + 1], 1).ravel()]
+            vals += [(-e).ravel(), e.ravel()]
+            Dp = dist - 2 * R
+            D.append(Dp)
+            b.append((h - Dp) / dt)
+            keys += [("p", int(a), int(c)) for a, c in zip(i, j)]
+            k = m
+    for axis, Lx in ((0, box.Lx), (1, box.Ly)):
+        if box.periodic[axis]:
+            continue
+        for side, (gap, sign) in enumerate(((x[:, axis] - R, 1.0), (Lx - x[:, axis] - R, -1.0))):
+            near = np.nonzero(gap < reach)[0]
+            if not near.size:
+                continue
+            r = k + np.arange(len(near))
+            rows.append(r)
+            cols.append(2 * near + axis)
+            vals.append(np.full(len(near), sign))
+            D.append(gap[near])
+            b.append((h - gap[near]) / dt)
+            keys += [("w", axis, side, int(a)) for a in near]
+            k += len(near)
+    if k == 0:
+        return Gaps(sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), [])
+    G = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(k, 2 * n))
+    return Gaps(G, np.concatenate(b), np.concatenate(D), keys)
+
+
+def project_osqp(Vs: np.ndarray, gaps: Gaps, warm: dict | None = None, tol: float = 1e-9):
+    """``argmin 1/2 |V - V*|^2, G V >= b`` by OSQP; returns V, the multipliers (>= 0) and
+    the iteration count.  ADMM to ``tol``, then OSQP's polishing solves the KKT system
+    of the identified active set, which makes the constraints hold to round-off; if
+    they do not (polishing failed), the QP is solved again with ``tol = 1e-13``."""
+    import osqp
+
+    n2 = len(Vs)
+    P = sp.eye(n2, format="csc")
+    scale = 1.0 + np.abs(gaps.b).max()
+    x, y, its = None, None, 0
+    for t in (tol, 1e-13):
+        prob = osqp.OSQP()
+        prob.setup(P, -Vs, gaps.G.tocsc(), gaps.b, np.full(len(gaps.b), np.inf), eps_abs=t, eps_rel=t,
+                   polishing=True, verbose=False, max_iter=500000, scaling=10)
+        if warm:
+            y0 = -np.array([warm.get(k, 0.0) for k in gaps.keys])
+            prob.warm_start(x=Vs + gaps.G.T @ (-y0), y=y0)
+        res = prob.solve(raise_error=False)
+        if res.info.status not in ("solved", "solved inaccurate"):
+            raise RuntimeError(f"contact QP failed: {res.info.status}")
+        x, y, its = res.x, res.y, its + res.info.iter
+        if (gaps.b - gaps.G @ x).max() <= 1e-12 * scale:
+            break
+    return x, np.maximum(-y, 0.0), its
+
+
+def project_uzawa(Vs: np.ndarray, gaps: Gaps, tol: float = 1e-13, max_iter: int = 200000):
+    """The paper's Uzawa iteration on the dual of the projection (fixed step ``1/|G G^T|``)."""
+    G, b = gaps.G, gaps.b
+    GGt = (G @ G.T).toarray() if G.shape[0] <= 2000 else None
+    rho = 1.0 / (np.linalg.eigvalsh(GGt).max() if GGt is not None else 2.0 * np.abs(G @ G.T).sum(1).max())
+    lam = np.zeros(len(b))
+    V = Vs.copy()
+    for it in range(max_iter):
+        lam_new = np.maximum(0.0, lam + rho * (b - G @ V))
+        V = Vs + G.T @ lam_new
+        if np.abs(lam_new - lam).max() * rho < tol * max(1.0, np.abs(V).max()):
+            return V, lam_new, it + 1
+        lam = lam_new
+    return V, lam, max_iter
+
+
+@dataclass
+class Contacts:
+    """The projection operation the stepper applies after each fluid solve."""
+
+    h: float
+    solver: str = "osqp"
+    calls: int = 0
+    skipped: int = 0
+    active: int = 0
+    iterations: int = 0
+    seconds: float = 0.0
+    _warm: dict = field(default_factory=dict)
+
+    def __call__(self, box: Box, particles: Particles, v: np.ndarray, dt: float) -> np.ndarray:
+        t0 = time.perf_counter()
+        Vs = v.reshape(-1)
+        vref = v
+        for _ in range(5):  # the projected velocities may be faster: widen the search until stable
+            gaps = near_gaps(box, particles.x, particles.R, vref, dt, self.h)
+            if len(gaps.b) == 0 or np.all(gaps.G @ Vs >= gaps.b):
+                self.skipped += 1
+                self.active = 0
+                self._warm = {}
+                self.seconds = time.perf_counter() - t0
+                return v
+            if self.solver == "osqp":
+                V, lam, it = project_osqp(Vs, gaps, self._warm)
+            else:
+                V, lam, it = project_uzawa(Vs, gaps)
+            vmax_new = np.abs(V).max()
+            if vmax_new <= np.abs(vref).max() * (1 + 1e-12):
+                break
+            vref = np.maximum(np.abs(v), vmax_new)
+        self.calls += 1
+        self.iterations = it
+        act = lam > 1e-12
+        self.active = int(act.sum())
+        self._warm = {k: float(val) for k, val, a in zip(gaps.keys, lam, act) if a}
+        self.seconds = time.perf_counter() - t0
+        return V.reshape(-1, 2)

@@ -1,0 +1,149 @@
+"""Contacts (paper eq. 22 with the h margin), placement and the many-particle scenes."""
+
+import numpy as np
+import pytest
+
+from squirm.cli import main
+from squirm.contact import Contacts, near_gaps, project_osqp, project_uzawa
+from squirm.geometry import Box, Particles
+from squirm.io import read
+from squirm.placement import PlacementError, check_configuration, random_placement, read_init
+from squirm.stepper import min_gap
+
+
+def hex_packing(box: Box, R: float, fraction: float, rng):
+    """A jittered triangular lattice at about ``fraction`` with every gap positive."""
+    a = np.sqrt(2 * np.pi * R**2 / (np.sqrt(3) * fraction))  # lattice spacing
+    nx, ny = int(np.ceil(box.Lx / a)), int(np.ceil(box.Ly / (a * np.sqrt(3) / 2)))
+    ny += ny % 2
+    ax, ay = box.Lx / nx, box.Ly / ny
+    x = np.array([[(i + 0.5 * (j % 2)) * ax, (j + 0.5) * ay] for j in range(ny) for i in range(nx)])
+    return x + 0.01 * (min(ax, ay) - 2 * R) * rng.standard_normal(x.shape)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_osqp_and_uzawa_agree_on_dense_random_configurations(seed):
+    rng = np.random.default_rng(seed)
+    box, R, h = Box(), 0.02, 0.004
+    x = random_placement(box, 300, R, h, rng)  # ~38 %
+    v = rng.standard_normal(x.shape)
+    g = near_gaps(box, x, R, v, 0.01, h)
+    V1, _, _ = project_osqp(v.ravel(), g)
+    V2, _, _ = project_uzawa(v.ravel(), g)
+    assert len(g.b) > 100 and np.sum(g.G @ v.ravel() < g.b) > 20  # many constraints, many violated a priori
+    assert np.abs(V1 - V2).max() / np.abs(V2).max() < 1e-6
+
+
+@pytest.mark.parametrize("box", [Box(), Box(1.0, 1.0, (True, False)), Box(1.0, 1.0, (False, False))])
+def test_no_gap_below_h_after_any_step_of_a_45_percent_packing(box):
+    rng = np.random.default_rng(3)
+    R, h, dt = 0.02, 0.004, 0.01
+    x = hex_packing(box, R, 0.45, rng)
+    if not box.periodic[1]:  # keep the wall gaps >= h: squeeze the lattice vertically
+        x[:, 1] = R + h + (box.Ly - 2 * (R + h)) * (x[:, 1] - x[:, 1].min()) / np.ptp(x[:, 1])
+    if not box.periodic[0]:
+        x[:, 0] = R + h + (box.Lx - 2 * (R + h)) * (x[:, 0] - x[:, 0].min()) / np.ptp(x[:, 0])
+    x, _ = box.wrap(x)
+    P = Particles(x, 0.0, 1.0, R)
+    check_configuration(box, P.x, R, 0.0)
+    assert len(x) * np.pi * R**2 > 0.44
+    proj = Contacts(h=h)
+    start = min(min_gap(box, P), h)
+    for _ in range(15):
+        v = 2.0 * rng.standard_normal(P.x.shape)  # a step moves a particle by ~ 5 h a priori
+        V = proj(box, P, v, dt)
+        xn, _ = box.wrap(P.x + dt * V)
+        P = Particles(xn, 0.0, 1.0, R)
+        assert min_gap(box, P) >= min(start, h) - 1e-9
+    assert proj.calls == 15
+
+
+def test_qp_is_skipped_when_nothing_is_near():
+    box = Box()
+    P = Particles([[0.2, 0.2], [0.7, 0.7]], 0.0, 1.0, 0.05)
+    proj = Contacts(h=0.01)
+    v = proj(box, P, np.array([[0.1, 0.0], [0.0, 0.1]]), 0.01)
+    assert proj.skipped == 1 and proj.calls == 0 and np.array_equal(v, [[0.1, 0.0], [0.0, 0.1]])
+
+
+def test_wall_gap_is_kept():
+    box = Box(1.0, 1.0, (True, False))
+    P = Particles([[0.5, 0.06]], 0.0, 1.0, 0.05)
+    proj = Contacts(h=0.005)
+    V = proj(box, P, np.array([[0.3, -1.0]]), 0.01)
+    assert abs(P.x[0, 1] + 0.01 * V[0, 1] - 0.05 - 0.005) < 1e-10 and abs(V[0, 0] - 0.3) < 1e-10
+
+
+def test_random_placement_is_reproducible_and_respects_h():
+    box = Box(1.0, 1.0, (True, False))
+    a = random_placement(box, 100, 0.02, 0.005, np.random.default_rng(7))
+    b = random_placement(box, 100, 0.02, 0.005, np.random.default_rng(7))
+    assert np.array_equal(a, b)
+    check_configuration(box, a, 0.02, 0.005)
+    with pytest.raises(PlacementError, match="placed only"):
+        random_placement(Box(), 2000, 0.02, 0.005, np.random.default_rng(0), attempts_per_particle=200)
+
+
+def test_init_file_errors(tmp_path):
+    f = tmp_path / "init.csv"
+    f.write_text("# x,y,theta\n0.2,0.2,0\n0.5,0.5,1.0\n")
+    x, th = read_init(f)
+    assert x.shape == (2, 2) and th[1] == 1.0
+    f.write_text("0.2,0.2,0\n0.5,oops,1\n")
+    with pytest.raises(PlacementError, match=":2:"):
+        read_init(f)
+    with pytest.raises(PlacementError, match="does not exist"):
+        read_init(tmp_path / "nope.csv")
+    with pytest.raises(PlacementError, match="particles 0 and 1 overlap"):
+        check_configuration(Box(), np.array([[0.5, 0.5], [0.55, 0.5]]), 0.05, 0.01)
+    with pytest.raises(PlacementError, match="particles 0 and 1 overlap"):  # across the periodic side
+        check_configuration(Box(), np.array([[0.01, 0.5], [0.98, 0.5]]), 0.05, 0.01)
+    with pytest.raises(PlacementError, match="outside"):
+        check_configuration(Box(), np.array([[1.5, 0.5]]), 0.05, 0.01)
+
+
+@pytest.mark.parametrize("args, option", [
+    (["suspension", "--n", "0"], "--n"),
+    (["suspension", "--fraction", "0.6"], "--fraction"),
+    (["pair", "--distance", "2.1"], "--distance"),
+    (["wall", "--distance", "1.1"], "--distance"),
+    (["suspension", "--init", "/nonexistent.csv"], "--init"),
+])
+def test_scene_bad_input(tmp_path, capsys, args, option):
+    rc = main(["run", *args, "--grid", "50", "--radius", "0.05", "--out", str(tmp_path / "x.h5")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and option in err[-1] and len([e for e in err if e.startswith("squirm: error")]) == 1
+
+
+def test_pair_turns_outwards_and_gap_never_decreases(tmp_path):
+    out = tmp_path / "pair.h5"
+    assert main(["run", "pair", "--grid", "40", "--radius", "0.1", "--distance", "2.5", "--steps", "4",
+                 "--dt", "0.02", "--quiet", "--out", str(out)]) == 0
+    d = read(out)
+    th = d["orientation"]["value"]
+    assert np.all(np.diff(th[:, 0]) < 0) and np.all(np.diff(th[:, 1]) > 0)  # lower turns down, upper up
+    x = d["position"]["value"]
+    gap = np.abs(x[:, 1, 1] - x[:, 0, 1])
+    assert np.all(np.diff(gap) >= -1e-12)
+    assert "active_contacts" in d["observables"]
+
+
+def test_wall_squirmer_turns_away_and_leaves(tmp_path):
+    out = tmp_path / "wall.h5"
+    assert main(["run", "wall", "--grid", "80", "--radius", "0.1", "--distance", "1.8", "--steps", "4",
+                 "--dt", "0.02", "--quiet", "--out", str(out)]) == 0
+    d = read(out)
+    assert np.all(np.diff(d["orientation"]["value"][:, 0]) > 0)
+    y = d["position"]["value"][:, 0, 1]
+    # parallel to the wall at t = 0 the normal velocity is -5.4e-6 at grid 80 and -3.9e-6 at
+    # grid 120 (towards the wall): the first step may approach by ~1e-7; then it turns away
+    assert np.all(np.diff(y) >= -1e-5 * 0.1) and np.all(np.diff(y)[1:] > 0) and y[-1] > y[0]
+
+
+def test_suspension_runs_with_contacts(tmp_path):
+    out = tmp_path / "s.h5"
+    assert main(["run", "suspension", "--grid", "48", "--radius", "0.05", "--n", "30", "--steps", "2",
+                 "--dt", "0.02", "--quiet", "--seed", "3", "--out", str(out)]) == 0
+    d = read(out)
+    assert d["position"]["value"].shape == (3, 30, 2)
+    assert np.all(d["observables"]["min_gap"]["value"] >= d["parameters"]["h"] - 1e-9)
