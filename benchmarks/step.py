@@ -6,6 +6,11 @@ HDF5 output, and -- measured in the same run -- a full re-assembly of the whole
 system with ``skfem.asm`` (viscous + divergence + the penalty form over every
 element with the disk indicator as coefficient), the baseline the fixed-pattern
 update replaces.  Usage: ``python benchmarks/step.py [--grids 100,200,350] [--repeat 3]``.
+
+With ``--n 150,300,450 [--method cutfem] [--grids 350] [--radius 0.015]`` it runs
+suspensions instead (random placement, seed 0) and reports per step the fluid
+solve (split as the method reports it) and the contact projection, and the QP
+time against N.
 """
 
 from __future__ import annotations
@@ -88,11 +93,45 @@ def bench(grid: int, repeat: int, R: float = 0.05):
     }
 
 
+def bench_suspension(grid: int, n: int, method: str, R: float, repeat: int):
+    from squirm.contact import Contacts
+    from squirm.scenes import Common, build_method, suspension
+
+    c = Common(grid=grid, radius=R, method=method, dt=0.2 / grid)
+    scene = suspension(c, n=n)
+    t0 = time.perf_counter()
+    m = build_method(scene.box, c)
+    setup = time.perf_counter() - t0
+    contacts = Contacts(h=m.fluid.smesh.h)
+    sim = Simulation(scene.box, scene.particles, m, c.dt, project=contacts)
+    fluid, cont, phases = [], [], {}
+    for k in range(repeat + 1):
+        rec = sim.step()
+        if k == 0:
+            continue
+        fluid.append(sum(v for key, v in rec.solution.timings.items() if key != "cg_iterations"))
+        cont.append(contacts.seconds)
+        for key, v in rec.solution.timings.items():
+            phases.setdefault(key, []).append(v)
+    return {"grid": grid, "n": n, "method": method, "R": R, "area_fraction": scene.extra["area_fraction"],
+            "n_dof": m.fluid.n_dof, "setup_s": setup, "fluid_s": float(np.median(fluid)),
+            "contacts_s": float(np.median(cont)), "qp_calls": contacts.calls,
+            "phases_s": {k: float(np.median(v)) for k, v in phases.items()}}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--grids", default="100,200,350")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--n", default="", help="particle counts: suspension mode")
+    ap.add_argument("--method", default="cutfem")
+    ap.add_argument("--radius", type=float, default=0.015)
     a = ap.parse_args()
+    if a.n:
+        rows = [bench_suspension(int(g), int(n), a.method, a.radius, a.repeat)
+                for g in a.grids.split(",") for n in a.n.split(",")]
+        print(json.dumps({"benchmark": "step_suspension", "version": __version__, "rows": rows}, indent=1))
+        return
     rows = [bench(int(g), a.repeat) for g in a.grids.split(",")]
     print(json.dumps({"benchmark": "step", "version": __version__, "rows": rows}, indent=1))
 

@@ -59,3 +59,11 @@ def test_console_script_help_lists_units():
                 "--method", "--out", "--overwrite", "--quiet", "--seed", "--position"):
         assert opt in r.stdout
     assert "[radians]" in r.stdout and "[box units]" in r.stdout
+
+
+def test_unwritable_output_fails_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("not a directory")
+    rc = main(["run", "single", "--grid", "40", "--radius", "0.1", "--out", str(blocker / "sub" / "x.h5")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "--out" in err and len(err.splitlines()) == 1
