@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from . import __version__
-from .scenes import Common, InputError, output_path, pair, single, suspension, wall
+from .scenes import Common, InputError, output_path, pair, rheometer, single, suspension, wall
 
 try:  # typer >= 0.2x vendors click
     from typer._click import exceptions as _cx
@@ -178,6 +178,25 @@ def run_suspension(
     from .runner import suspension_summary
 
     _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet, suspension_summary)
+
+
+@scene_command("rheometer", grid=350, radius=0.015)
+def run_rheometer(
+    common: Common,
+    out_path: Path, overwrite: bool, quiet: bool,
+    n: Annotated[Optional[int], typer.Option("--n", help="Number of particles (0: the empty channel; paper: 150, 300, 450).")] = None,
+    fraction: Annotated[Optional[float], typer.Option(help="Area fraction N pi R^2 / |box| instead of --n.")] = None,
+    init: Annotated[Optional[Path], typer.Option(help="CSV file, one particle per line: x,y,theta [box units, radians].")] = None,
+    passive: Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")] = False,
+    wall_speed: Annotated[Optional[float], typer.Option("--wall-speed", help="Wall speed S [velocity]: y = 0 at -S e_x, y = 1 at +S e_x (default 0.5).")] = None,
+    shear_rate: Annotated[Optional[float], typer.Option("--shear-rate", help="Shear rate gamma_dot = 2 S / H [1/time] instead of --wall-speed.")] = None,
+    phi: Annotated[Optional[float], typer.Option("--phi", help="Shear parameter Phi = 2 gamma_dot R / alpha (paper eq. 24); sets alpha.")] = None,
+):
+    """The 2D rheometer (paper §6.4): eta_app(t) from the wall reactions, eta_eff at the end."""
+    from .runner import rheometer_summary
+
+    scene = rheometer(common, n, fraction, init, passive, wall_speed, shear_rate, phi)
+    _execute(scene, out_path, overwrite, quiet, rheometer_summary)
 
 
 @app.command("plot")

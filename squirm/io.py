@@ -33,8 +33,9 @@ def _time_series(group: h5py.Group, name: str, shape: tuple, dtype=float) -> h5p
     if "value" not in g:
         g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
         g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=float, chunks=(256,))
-        chunk = (max(1, min(64, 2**20 // max(1, int(np.prod(shape)) * 8))),) + shape
-        g.create_dataset("value", shape=(0,) + shape, maxshape=(None,) + shape, dtype=dtype, chunks=chunk)
+        chunk = (max(1, min(64, 2**20 // max(1, int(np.prod(shape)) * 8))),) + tuple(max(1, k) for k in shape)
+        maxshape = (None,) + tuple(k if k else None for k in shape)  # an empty axis (no particle) may not chunk
+        g.create_dataset("value", shape=(0,) + shape, maxshape=maxshape, dtype=dtype, chunks=chunk)
     return g
 
 

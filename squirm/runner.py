@@ -20,6 +20,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from .io import Writer
 from .scenes import Scene, build_method
 from .squirmer import reference_speed, swim_direction
+from .rheology import eta_app, eta_eff
 from .stepper import Simulation, min_gap
 
 
@@ -85,6 +86,8 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
                     "constraint_error": sol.constraint_error,
                     "solve_residual": sol.residual,
                 }
+                if scene.name == "rheometer":
+                    obs["eta_app"] = eta_app(method.fluid, sol.reaction, scene.box)
                 contact_s = 0.0
                 if contacts is not None:
                     obs["active_contacts"] = contacts.active
@@ -98,7 +101,7 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
                                 "active": contacts.active if contacts is not None else 0,
                                 "constraint_error": sol.constraint_error, "residual": sol.residual,
                                 "theta": rec.particles.theta, "x": rec.particles.unwrapped(scene.box),
-                                "timings": sol.timings, "min_gap": rec.min_gap})
+                                "timings": sol.timings, "min_gap": rec.min_gap, "eta_app": obs.get("eta_app")})
                 speed = float(np.max(np.linalg.norm(rec.v, axis=1))) if len(rec.v) else 0.0
                 progress.update(task, advance=1, info=f"max speed {speed:.4g}  {rec.step_time:.2f} s/step")
                 if flag["sig"] is not None:
@@ -163,6 +166,19 @@ def suspension_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]
             ("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}"),
             ("contact-active steps", f"{int((act > 0).sum())} of {len(act)}"),
             ("smallest gap over the run (h)", f"{gaps.min():.4g} ({result.h:.4g})")]
+    return rows + time_rows(result)
+
+
+def rheometer_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
+    eta = np.array([r["eta_app"] for r in result.records])
+    mean, err, used = eta_eff(eta)
+    rows = [("particles", f"{len(scene.particles)} ({'passive' if scene.extra['passive'] else 'active'})"),
+            ("area fraction", f"{scene.extra['area_fraction']:.4f}"),
+            ("shear rate gamma_dot", f"{scene.extra['shear_rate']:.4g}"),
+            ("alpha (Phi)", f"{scene.extra['alpha_used']:.4g} ({scene.extra['phi']})"),
+            ("eta_app: first / last", f"{eta[0]:.6f} / {eta[-1]:.6f}"),
+            ("eta_eff (mean after the first 20 % of steps)",
+             f"{mean:.6f} +/- {err:.2g} (10 block means, {used} samples)" if np.isfinite(err) else f"{mean:.6f}")]
     return rows + time_rows(result)
 
 

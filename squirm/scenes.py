@@ -83,7 +83,7 @@ class Scene:
         return {"scene": self.name, **asdict(self.common), **self.extra}
 
 
-def check_common(c: Common) -> None:
+def check_common(c: Common, particles: bool = True) -> None:
     if c.grid < 8:
         raise InputError("--grid", f"must be >= 8 cells per unit length (got {c.grid})")
     if not c.radius > 0:
@@ -118,6 +118,8 @@ def check_common(c: Common) -> None:
     if c.save_fields < 0:
         raise InputError("--save-fields", f"must be >= 0 (got {c.save_fields})")
     cells = 2 * c.radius * c.grid
+    if not particles:
+        return
     if cells < 4:
         raise InputError("--radius", f"a diameter spans {cells:.1f} cells; at least 4 are needed (raise --grid)")
     if cells < 8:
@@ -239,6 +241,56 @@ def suspension(c: Common, n: int | None = None, fraction: float | None = None, i
     frac = len(P) * np.pi * R**2 / box.area
     return Scene("suspension", box, P, c, {"n": len(P), "area_fraction": frac, "passive": passive,
                                            "init": str(init) if init else "none"})
+
+
+def rheometer(c: Common, n: int | None = None, fraction: float | None = None, init: Path | None = None,
+              passive: bool = False, wall_speed: float | None = None, shear_rate: float | None = None,
+              phi: float | None = None) -> Scene:
+    """The 2D rheometer (paper §6.4): periodic in x, walls y = 0 at -S e_x and y = 1 at +S e_x.
+
+    ``gamma_dot = 2 S / H``; ``phi`` is the paper's eq. (24), ``alpha = 2 gamma_dot R / Phi``.
+    ``n = 0`` is the empty channel.
+    """
+    if wall_speed is not None and shear_rate is not None:
+        raise InputError("--shear-rate", "give --wall-speed or --shear-rate, not both")
+    S = 0.5 if wall_speed is None and shear_rate is None else (wall_speed if wall_speed is not None else 0.5 * shear_rate)
+    if not S > 0:
+        raise InputError("--wall-speed" if wall_speed is not None else "--shear-rate", f"must be > 0 (got {S:g})")
+    gamma_dot = 2 * S / 1.0
+    if phi is not None:
+        if not phi > 0:
+            raise InputError("--phi", f"must be > 0 (got {phi:g})")
+        c.alpha = 2 * gamma_dot * c.radius / phi
+    check_common(c, particles=not (n == 0 and init is None and fraction is None))
+    box = Box(1.0, 1.0, (True, False), (-S, S))
+    R = c.radius
+    h = mesh_size(box, c)
+    alpha = 0.0 if passive else c.alpha
+    rng = np.random.default_rng(c.seed)
+    if init is not None:
+        try:
+            x, theta = read_init(init)
+        except PlacementError as e:
+            raise InputError("--init", str(e)) from None
+        P = _checked(box, x, theta, alpha, R, h, "--init")
+    else:
+        if n is None and fraction is None:
+            raise InputError("--n", "give --n N (0: empty channel) or --fraction F")
+        if fraction is not None:
+            if not 0 < fraction < 0.9:
+                raise InputError("--fraction", f"must be in (0, 0.9) (got {fraction:g})")
+            n = max(1, int(round(fraction * box.area / (np.pi * R**2))))
+        if n < 0:
+            raise InputError("--n", f"must be >= 0 (got {n})")
+        try:
+            x = random_placement(box, n, R, h, rng) if n else np.zeros((0, 2))
+        except PlacementError as e:
+            raise InputError("--fraction" if fraction is not None else "--n", str(e)) from None
+        P = Particles(x, rng.uniform(0, 2 * np.pi, len(x)), alpha, R)
+    frac = len(P) * np.pi * R**2 / box.area
+    return Scene("rheometer", box, P, c, {"n": len(P), "area_fraction": frac, "passive": passive, "wall_speed": S,
+                                          "shear_rate": gamma_dot, "phi": phi if phi is not None else "none",
+                                          "alpha_used": alpha, "init": str(init) if init else "none"})
 
 
 def output_path(path: Path, overwrite: bool) -> Path:

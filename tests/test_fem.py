@@ -42,16 +42,16 @@ def test_couette_flow_is_exact_and_wall_reactions_give_the_viscosity(pattern):
     assert np.abs(u[:, 0] - u_exact).max() < 1e-12
     assert np.abs(u[:, 1]).max() < 1e-12
     assert np.abs(sol.p).max() < 1e-10
-    c = F.constraints.dofs
-    nr = F.nr
-    top = np.isin(c, F.smesh.node_map[F.smesh.boundary_nodes("top")])
-    bottom = np.isin(c, F.smesh.node_map[F.smesh.boundary_nodes("bottom")])
+    top, bottom = F.wall_dofs("top"), F.wall_dofs("bottom")
     # reaction r_i = a(u, phi_i) = int sigma(u) n . phi_i (traction on the fluid); the force of
     # the fluid on each plate is -r: a drag mu * gamma_dot * L opposing the plate motion
-    fx_top = -sol.reaction[top & (c < nr)].sum()
-    fx_bottom = -sol.reaction[bottom & (c < nr)].sum()
+    fx_top = -sol.reaction[top].sum()
+    fx_bottom = -sol.reaction[bottom].sum()
     gamma_dot = 2 * S / 1.0
     assert abs(fx_top + gamma_dot) < 1e-10 and abs(fx_bottom - gamma_dot) < 1e-10
+    from squirm.rheology import eta_app
+
+    assert abs(eta_app(F, sol.reaction, F.smesh.box) - 1.0) < 1e-10
 
 
 def test_quadrature_integrates_disk_moments_and_moves_continuously():

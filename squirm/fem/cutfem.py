@@ -294,7 +294,7 @@ class CutFEMMethod:
 
         t0 = time.perf_counter()
         residual = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), 1e-300))
-        reaction = (full_A @ x - full_b)[fixed]
+        reaction = (full_A @ x - full_b)[:nf]
         if self.p2:
             u_b = None
         else:

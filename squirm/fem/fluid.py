@@ -263,6 +263,17 @@ class FluidOperator:
         vals.append(np.zeros(1))
         return Constraints(np.concatenate(dofs).astype(np.int64), np.concatenate(vals), gauge_velocity)
 
+    def wall_dofs(self, side: str) -> np.ndarray:
+        """x-velocity DOFs on a wall ('bottom', 'top', 'left', 'right'): vertices, and edges for P2."""
+        sm, nr = self.smesh, self.nr
+        nodes = np.unique(sm.node_map[sm.boundary_nodes(side)])
+        if self.element != "p2":
+            return nodes
+        on = np.zeros(nr, dtype=bool)
+        on[nodes] = True
+        e = np.nonzero(on[self.edge_nodes[:, 0]] & on[self.edge_nodes[:, 1]])[0]
+        return np.concatenate([nodes, nr + e])
+
     def _constraint_masks(self):
         c = np.zeros(self.n_dof, dtype=bool)
         c[self.constraints.dofs] = True

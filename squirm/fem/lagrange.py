@@ -177,6 +177,7 @@ class LagrangeMethod:
             omega[i] = rig[2]
         tm["velocities"] = time.perf_counter() - t0
         residual = float(np.sqrt(rr) / norm)
-        sol = FlowSolution(u, u_b, p, v, omega, np.zeros(n), residual, None, tm)
+        reaction = F.matrix(F.data) @ x  # wall rows: no multiplier acts there, no load
+        sol = FlowSolution(u, u_b, p, v, omega, np.zeros(n), residual, reaction, tm)
         sol.multipliers = np.split(lam, np.cumsum([len(gl) for gl in loads])[:-1]) if loads else []
         return sol

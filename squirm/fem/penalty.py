@@ -43,7 +43,7 @@ class FlowSolution:
     omega: np.ndarray
     constraint_error: np.ndarray
     residual: float
-    reaction: np.ndarray | None = None  # momentum residual at constrained DOFs
+    reaction: np.ndarray | None = None  # residual K u - f of every fluid row before the constraints (n_dof)
     timings: dict = field(default_factory=dict)
 
 
@@ -153,7 +153,7 @@ class PenaltyMethod:
         Amat = F.matrix(A)
         residual = float(np.linalg.norm(Amat @ x - b) / max(np.linalg.norm(b), 1e-300))
         full = F.matrix(data) @ x - rhs
-        reaction = full[F.constraints.dofs]
+        reaction = full
         # bubbles: fluid elements from the shape class, touched ones from their own blocks
         xr = x[F.edofs]  # (ne, 9)
         et_all = F.smesh.etype
