@@ -254,8 +254,9 @@ def rheometer(c: Common, n: int | None = None, fraction: float | None = None, in
     if wall_speed is not None and shear_rate is not None:
         raise InputError("--shear-rate", "give --wall-speed or --shear-rate, not both")
     S = 0.5 if wall_speed is None and shear_rate is None else (wall_speed if wall_speed is not None else 0.5 * shear_rate)
-    if not S > 0:
-        raise InputError("--wall-speed" if wall_speed is not None else "--shear-rate", f"must be > 0 (got {S:g})")
+    if S == 0:
+        raise InputError("--wall-speed" if wall_speed is not None else "--shear-rate",
+                         "must not be 0 (nothing to measure)")
     gamma_dot = 2 * S / 1.0
     if phi is not None:
         if not phi > 0:

@@ -38,3 +38,33 @@ def test_eta_eff_block_average_error_matches_white_noise():
     assert used == 8000 and abs(mean - 1.3) < 4 * err
     assert 0.7 < err / (0.1 / np.sqrt(8000)) < 1.4
     assert eta_eff(np.full(50, 2.0))[1] == 0.0
+
+
+def _rheo(tmp_path, name, csv, *args):
+    f = tmp_path / f"{name}.csv"
+    f.write_text(csv)
+    out = tmp_path / f"{name}.h5"
+    assert main(["run", "rheometer", "--init", str(f), "--radius", "0.05", "--grid", "60", "--steps", "1",
+                 "--quiet", "--out", str(out), *args]) == 0
+    return read(out)
+
+
+def test_reversing_the_walls_leaves_eta_app_unchanged(tmp_path):
+    a = _rheo(tmp_path, "a", "0.45,0.52,0.3\n", "--passive")
+    b = _rheo(tmp_path, "b", "0.45,0.52,0.3\n", "--passive", "--wall-speed", "-0.5")
+    ea, eb = a["observables"]["eta_app"]["value"][0], b["observables"]["eta_app"]["value"][0]
+    assert abs(ea - eb) < 1e-10 * ea and ea > 1.0
+    assert np.allclose(a["velocity"]["value"][0], -b["velocity"]["value"][0], atol=1e-12)
+
+
+def test_passive_disk_drifts_with_the_local_flow_and_active_one_crosses_streamlines(tmp_path):
+    """Couette flow u = S (2y - 1) e_x: a passive disk at y = 0.3 moves with the local flow, -0.2,
+    up to the lag a wall imposes (relative to the bottom wall, at 5 radii, it moves at 0.2951
+    instead of 0.3: -0.20487 at grid 60 and 120, converged); an active squirmer pointing up
+    at Phi = 0.06 (alpha = 1.67) swims across the streamlines."""
+    p = _rheo(tmp_path, "p", "0.5,0.3,1.5707963\n", "--passive")
+    v = p["velocity"]["value"][0, 0]
+    lag = 1 - (v[0] + 0.5) / 0.3  # relative to the nearer (bottom) wall
+    assert 0 < lag < 0.03 and abs(v[1]) < 1e-4
+    q = _rheo(tmp_path, "q", "0.5,0.3,1.5707963\n", "--phi", "0.06")
+    assert q["velocity"]["value"][0, 0, 1] > 0.5  # ~ alpha/2 = 0.83 across the streamlines
