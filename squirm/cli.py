@@ -199,6 +199,54 @@ def run_rheometer(
     _execute(scene, out_path, overwrite, quiet, rheometer_summary)
 
 
+@app.command("viscosity")
+def viscosity_cmd(
+    phi: Annotated[float, typer.Option("--phi", help="Shear parameter Phi = 2 gamma_dot R / alpha (paper eq. 24; paper: 0.06).")] = 0.06,
+    fractions: Annotated[str, typer.Option(help="Area fractions, comma separated, each in (0, 0.5] (paper: 0.1,0.2,0.3).")] = "0.1,0.2,0.3",
+    t_end: Annotated[float, typer.Option("--t-end", help="Final time of each run [time units].")] = 8.0,
+    dt: Dt = 0.005,
+    grid: Grid = 350, radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
+    shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
+    seed: Seed = 0,
+    workers: Annotated[Optional[int], typer.Option(help="Parallel runs (default: one per core, at most 2 per fraction).")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", help="Directory for the runs, viscosity.csv and the figures.")] = Path("outputs/viscosity"),
+):
+    """Effective viscosity of active against passive suspensions (paper §6.4, Figs. 9-12)."""
+    from .viscosity import common_dict, run_viscosity
+
+    try:
+        fr = [float(x) for x in fractions.split(",")]
+    except ValueError:
+        raise InputError("--fractions", f"expected numbers separated by commas (got {fractions!r})") from None
+    bad = [f for f in fr if not 0 < f <= 0.5]
+    if bad:
+        raise InputError("--fractions", f"each must be in (0, 0.5] (got {bad[0]:g})")
+    if not phi > 0:
+        raise InputError("--phi", f"must be > 0 (got {phi:g})")
+    if shear_rate == 0:
+        raise InputError("--shear-rate", "must not be 0 (nothing to measure)")
+    c = Common(grid=grid, radius=radius, method=method, element=element, dt=dt, t_end=t_end, seed=seed)
+    from .scenes import check_common
+
+    check_common(c)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError("--out", f"{out_dir} is not a directory")
+
+    def progress(r):
+        err.print(f"done: fraction {r['fraction']:g} {'passive' if r['passive'] else 'active'}: "
+                  f"eta_eff = {r['eta_eff']:.5f} +/- {r['eta_err']:.2g} ({r['wall_s']:.0f} s)", markup=False)
+
+    rows = run_viscosity(common_dict(c), fr, phi, shear_rate, out_dir, workers, progress)
+    t = Table(title=f"squirm viscosity --phi {phi:g} -> {out_dir}")
+    for col in ("fraction", "N", "eta_eff active", "eta_eff passive", "(active - passive)/passive"):
+        t.add_column(col)
+    for r in rows:
+        t.add_row(f"{r['area_fraction']:.3f}", str(r["n"]), f"{r['eta_active']:.5f} +/- {r['eta_active_err']:.2g}",
+                  f"{r['eta_passive']:.5f} +/- {r['eta_passive_err']:.2g}",
+                  f"{100 * r['relative_difference']:+.2f} % +/- {100 * r['relative_difference_err']:.2g} %")
+    out.print(t)
+
+
 @app.command("plot")
 def plot_cmd(
     file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],

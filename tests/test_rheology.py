@@ -68,3 +68,24 @@ def test_passive_disk_drifts_with_the_local_flow_and_active_one_crosses_streamli
     assert 0 < lag < 0.03 and abs(v[1]) < 1e-4
     q = _rheo(tmp_path, "q", "0.5,0.3,1.5707963\n", "--phi", "0.06")
     assert q["velocity"]["value"][0, 0, 1] > 0.5  # ~ alpha/2 = 0.83 across the streamlines
+
+
+def test_viscosity_command_runs_pairs_from_one_configuration(tmp_path, capsys):
+    out = tmp_path / "v"
+    assert main(["viscosity", "--fractions", "0.05", "--grid", "40", "--radius", "0.05", "--t-end", "0.02",
+                 "--dt", "0.01", "--out", str(out)]) == 0
+    import csv
+
+    rows = list(csv.DictReader(open(out / "viscosity.csv")))
+    assert len(rows) == 1 and float(rows[0]["eta_passive"]) > 1.0
+    a, p = read(rows[0]["file_active"]), read(rows[0]["file_passive"])
+    assert np.array_equal(a["position"]["value"][0], p["position"]["value"][0])  # same initial configuration
+    assert a["alpha"].max() > 0 and p["alpha"].max() == 0
+    assert (out / "eta_0.050.png").exists() and (out / "trajectories.png").exists()
+
+
+@pytest.mark.parametrize("args, option", [(["--phi", "0"], "--phi"), (["--fractions", "0.7"], "--fractions"),
+                                          (["--shear-rate", "0"], "--shear-rate")])
+def test_viscosity_bad_input(tmp_path, capsys, args, option):
+    assert main(["viscosity", *args, "--out", str(tmp_path / "v")]) == 2
+    assert option in capsys.readouterr().err
