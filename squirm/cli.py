@@ -91,11 +91,6 @@ def scene_command(name: str, help_defaults: str = "", **defaults):
     return deco
 
 
-def _fail(msg: str, code: int = 2):
-    err.print(f"squirm: error: {msg}", markup=False, highlight=False, soft_wrap=True)
-    raise typer.Exit(code)
-
-
 def _parse_pair(text: str, option: str) -> tuple[float, float]:
     try:
         a, b = (float(s) for s in text.split(","))

@@ -137,7 +137,6 @@ class CutFEMMethod:
         mu, h, gN = F.mu, self.h, self.gamma_n
         rows, cols, vals = [], [], []
         rhs_idx, rhs_val = [], []
-        nr = F.nr
         for i, a in enumerate(arcs):
             if len(a.w) == 0:
                 continue

@@ -160,7 +160,7 @@ class LagrangeMethod:
         tm["cg_iterations"] = it
 
         t0 = time.perf_counter()
-        nv, nr = F.nv, F.nr
+        nv = F.nv
         u = np.stack([x[:nv], x[nv:2 * nv]], axis=1)
         p = x[2 * nv:].copy()
         v = np.zeros((n, 2))

@@ -23,7 +23,7 @@ import numpy as np
 from ..geometry import Particles
 from ..squirmer import D_u_theta, u_theta
 from .cutcell import disk_quadrature
-from .fluid import FluidOperator, condense, local_saddle
+from .fluid import FluidOperator, condense
 from .mini import basis_at, N_VEL
 from .solvers import make_solver
 
