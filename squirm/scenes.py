@@ -207,11 +207,8 @@ def wall(c: Common, distance: float = 2.0, theta: float = 0.0) -> Scene:
     return Scene("wall", box, P, c, {"distance": distance, "theta0": theta})
 
 
-def suspension(c: Common, n: int | None = None, fraction: float | None = None, init: Path | None = None,
-               passive: bool = False) -> Scene:
-    """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7)."""
-    check_common(c)
-    box = Box(1.0, 1.0, (True, True))
+def _many(c: Common, box: Box, n, fraction, init, passive: bool, n_min: int) -> Particles:
+    """Particles from ``--init``, or ``--n`` / ``--fraction`` randomly placed with gaps >= h."""
     R = c.radius
     h = mesh_size(box, c)
     alpha = 0.0 if passive else c.alpha
@@ -221,24 +218,31 @@ def suspension(c: Common, n: int | None = None, fraction: float | None = None, i
             x, theta = read_init(init)
         except PlacementError as e:
             raise InputError("--init", str(e)) from None
-        P = _checked(box, x, theta, alpha, R, h, "--init")
-    else:
-        if n is None and fraction is None:
-            raise InputError("--n", "give --n N or --fraction F")
-        if n is not None and fraction is not None:
-            raise InputError("--fraction", "give --n or --fraction, not both")
-        if fraction is not None:
-            if not 0 < fraction < 0.9:
-                raise InputError("--fraction", f"must be in (0, 0.9) (got {fraction:g})")
-            n = max(1, int(round(fraction * box.area / (np.pi * R**2))))
-        if n < 1:
-            raise InputError("--n", f"must be >= 1 (got {n})")
-        try:
-            x = random_placement(box, n, R, h, rng)
-        except PlacementError as e:
-            raise InputError("--fraction" if fraction is not None else "--n", str(e)) from None
-        P = Particles(x, rng.uniform(0, 2 * np.pi, len(x)), alpha, R)
-    frac = len(P) * np.pi * R**2 / box.area
+        return _checked(box, x, theta, alpha, R, h, "--init")
+    if n is None and fraction is None:
+        raise InputError("--n", "give --n N or --fraction F" + (" (--n 0: the empty channel)" if n_min == 0 else ""))
+    if n is not None and fraction is not None:
+        raise InputError("--fraction", "give --n or --fraction, not both")
+    if fraction is not None:
+        if not 0 < fraction < 0.9:
+            raise InputError("--fraction", f"must be in (0, 0.9) (got {fraction:g})")
+        n = max(1, int(round(fraction * box.area / (np.pi * R**2))))
+    if n < n_min:
+        raise InputError("--n", f"must be >= {n_min} (got {n})")
+    try:
+        x = random_placement(box, n, R, h, rng) if n else np.zeros((0, 2))
+    except PlacementError as e:
+        raise InputError("--fraction" if fraction is not None else "--n", str(e)) from None
+    return Particles(x, rng.uniform(0, 2 * np.pi, len(x)), alpha, R)
+
+
+def suspension(c: Common, n: int | None = None, fraction: float | None = None, init: Path | None = None,
+               passive: bool = False) -> Scene:
+    """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7)."""
+    check_common(c)
+    box = Box(1.0, 1.0, (True, True))
+    P = _many(c, box, n, fraction, init, passive, n_min=1)
+    frac = len(P) * np.pi * c.radius**2 / box.area
     return Scene("suspension", box, P, c, {"n": len(P), "area_fraction": frac, "passive": passive,
                                            "init": str(init) if init else "none"})
 
@@ -264,34 +268,12 @@ def rheometer(c: Common, n: int | None = None, fraction: float | None = None, in
         c.alpha = 2 * gamma_dot * c.radius / phi
     check_common(c, particles=not (n == 0 and init is None and fraction is None))
     box = Box(1.0, 1.0, (True, False), (-S, S))
-    R = c.radius
-    h = mesh_size(box, c)
-    alpha = 0.0 if passive else c.alpha
-    rng = np.random.default_rng(c.seed)
-    if init is not None:
-        try:
-            x, theta = read_init(init)
-        except PlacementError as e:
-            raise InputError("--init", str(e)) from None
-        P = _checked(box, x, theta, alpha, R, h, "--init")
-    else:
-        if n is None and fraction is None:
-            raise InputError("--n", "give --n N (0: empty channel) or --fraction F")
-        if fraction is not None:
-            if not 0 < fraction < 0.9:
-                raise InputError("--fraction", f"must be in (0, 0.9) (got {fraction:g})")
-            n = max(1, int(round(fraction * box.area / (np.pi * R**2))))
-        if n < 0:
-            raise InputError("--n", f"must be >= 0 (got {n})")
-        try:
-            x = random_placement(box, n, R, h, rng) if n else np.zeros((0, 2))
-        except PlacementError as e:
-            raise InputError("--fraction" if fraction is not None else "--n", str(e)) from None
-        P = Particles(x, rng.uniform(0, 2 * np.pi, len(x)), alpha, R)
-    frac = len(P) * np.pi * R**2 / box.area
+    P = _many(c, box, n, fraction, init, passive, n_min=0)
+    frac = len(P) * np.pi * c.radius**2 / box.area
     return Scene("rheometer", box, P, c, {"n": len(P), "area_fraction": frac, "passive": passive, "wall_speed": S,
                                           "shear_rate": gamma_dot, "phi": phi if phi is not None else "none",
-                                          "alpha_used": alpha, "init": str(init) if init else "none"})
+                                          "alpha_used": P.alpha.max() if len(P) else c.alpha,
+                                          "init": str(init) if init else "none"})
 
 
 def output_path(path: Path, overwrite: bool) -> Path:
