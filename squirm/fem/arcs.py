@@ -22,7 +22,8 @@ class ArcQuadrature:
     lam: np.ndarray  # (nq, 3) barycentric coordinates in elem
     w: np.ndarray  # (nq,) arc-length weights
     phi: np.ndarray  # (nq,) polar angle
-    r: np.ndarray  # (nq, 2) x - c (true offset, length R)
+    r: np.ndarray  # (nq, 2) x - c (true offset; length R on the exact circle)
+    normal: np.ndarray | None = None  # (nq, 2) unit normal into the particle (discrete interface only)
 
 
 def _line_families(smesh: StructuredMesh):
@@ -118,6 +119,5 @@ def segment_quadrature(q, V_all, G_all, n_gauss: int = 3) -> ArcQuadrature:
     x = np.einsum("kgj,kjd->kgd", lam, Ve)
     r = (x - q.seg_centre[:, None, :]).reshape(-1, 2)
     w = (0.5 * length[:, None] * gw[None, :]).ravel()
-    out = ArcQuadrature(np.repeat(e, n_gauss), lam.reshape(-1, 3), w, np.mod(np.arctan2(r[:, 1], r[:, 0]), 2 * np.pi), r)
-    out.normal = np.repeat(n, n_gauss, axis=0)
-    return out
+    return ArcQuadrature(np.repeat(e, n_gauss), lam.reshape(-1, 3), w, np.mod(np.arctan2(r[:, 1], r[:, 0]), 2 * np.pi),
+                         r, np.repeat(n, n_gauss, axis=0))
