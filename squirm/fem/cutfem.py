@@ -169,7 +169,14 @@ class CutFEMMethod:
             tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
             us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
             f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
-            g = np.concatenate([F.edofs[a.elem], np.broadcast_to(n_fluid + 3 * i + np.arange(3), (nq, 3))], axis=1)
+            # sum the points of each element first: one local matrix per cut element
+            order = np.argsort(a.elem, kind="stable")
+            el = a.elem[order]
+            start = np.concatenate([[0], np.nonzero(np.diff(el))[0] + 1])
+            M = np.add.reduceat(M[order], start, axis=0)
+            f = np.add.reduceat(f[order], start, axis=0)
+            el = el[start]
+            g = np.concatenate([F.edofs[el], np.broadcast_to(n_fluid + 3 * i + np.arange(3), (len(el), 3))], axis=1)
             rows.append(np.repeat(g, nl, axis=1).ravel())
             cols.append(np.tile(g, (1, nl)).ravel())
             vals.append(M.reshape(-1))
