@@ -109,7 +109,7 @@ class CutFEMMethod:
 
     # -- assembly ----------------------------------------------------------
     def _fluid_part_of_cut_elements(self, disks, cut):
-        """Local 11x11 fluid matrices of cut elements over ``T ∩ Omega_f``."""
+        """Local fluid matrices of cut elements over ``T ∩ Omega_f`` = ``int_T - int_{T∩B_h}``."""
         F = self.fluid
         mu = F.mu
         et = F.smesh.etype[cut]
@@ -120,15 +120,15 @@ class CutFEMMethod:
             w = np.concatenate([q.w for q in disks])
             sel = np.isin(elem, cut)
             elem, lam, w = elem[sel], lam[sel], w[sel]
+            order = np.argsort(elem, kind="stable")
+            elem, lam, w = elem[order], lam[order], w[order]
             _, D, div = self.basis_at(lam, F.G[elem])
             wD = D * w[:, None, None]
-            A = 2 * mu * np.einsum("qki,qli->qkl", wD, D)
-            B = np.einsum("q,qa,qk->qak", w, lam, div)
-            loc = np.searchsorted(cut, elem)
-            Kin = local_saddle(A, B)
-            Ksub = np.zeros_like(K)
-            np.add.at(Ksub, loc, Kin)
-            K -= Ksub
+            # sum the points of each element before forming its local saddle matrix
+            start = np.concatenate([[0], np.nonzero(np.diff(elem))[0] + 1])
+            A = 2 * mu * np.add.reduceat(np.einsum("qki,qli->qkl", wD, D), start, axis=0)
+            B = np.add.reduceat(np.einsum("q,qa,qk->qak", w, lam, div), start, axis=0)
+            K[np.searchsorted(cut, elem[start])] -= local_saddle(A, B)
         return K
 
     def _nitsche(self, particles: Particles, arcs, n_fluid: int):
