@@ -17,6 +17,7 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
+from .fem.solvers import resolved_solver
 from .io import Writer
 from .scenes import Scene, build_method
 from .squirmer import reference_speed, swim_direction
@@ -59,7 +60,7 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
     smesh = method.fluid.smesh
     setup = time.perf_counter() - t0
     params = scene.parameters()
-    params.update(h=smesh.h, dx=smesh.dx, n_dof=method.fluid.n_dof, solver_backend=c.solver,
+    params.update(h=smesh.h, dx=smesh.dx, n_dof=method.fluid.n_dof, solver_backend=resolved_solver(c.solver),
                   element_used=method.fluid.element, mu=method.fluid.mu, n_particles=len(scene.particles))
     contacts = None
     if len(scene.particles) > 1 or not all(scene.box.periodic):  # nothing to collide with otherwise
@@ -100,7 +101,7 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
                 records.append({"v": rec.v, "omega": rec.omega, "step_time": rec.step_time, "contact_s": contact_s,
                                 "active": contacts.active if contacts is not None else 0,
                                 "constraint_error": sol.constraint_error, "residual": sol.residual,
-                                "theta": rec.particles.theta, "x": rec.particles.unwrapped(scene.box),
+                                "theta": rec.particles.theta,
                                 "timings": sol.timings, "min_gap": rec.min_gap, "eta_app": obs.get("eta_app")})
                 speed = float(np.max(np.linalg.norm(rec.v, axis=1))) if len(rec.v) else 0.0
                 progress.update(task, advance=1, info=f"max speed {speed:.4g}  {rec.step_time:.2f} s/step")

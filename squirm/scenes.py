@@ -130,19 +130,6 @@ def check_common(c: Common, particles: bool = True) -> None:
                       "see README 'Accuracy of the methods'", stacklevel=2)
 
 
-def check_placement(box: Box, P: Particles, h: float) -> None:
-    """Every centre inside the box; with walls, every gap to a wall at least ``h``."""
-    x = P.x
-    for axis, L, name in ((0, box.Lx, "x"), (1, box.Ly, "y")):
-        bad = np.nonzero((x[:, axis] < 0) | (x[:, axis] > L))[0]
-        if bad.size:
-            raise InputError("--position", f"particle {bad[0]} has {name} = {x[bad[0], axis]:g} outside [0, {L:g}]")
-    wg = box.wall_gaps(x, P.R)
-    if wg.size and wg.min() < h - 1e-12:
-        i = int(np.argmin(wg.min(axis=1)))
-        raise InputError("--position", f"particle {i} is {wg[i].min():.4g} from a wall; the minimum gap is h = {h:.4g}")
-
-
 def build_method(box: Box, c: Common):
     """Mesh, constant operator and the solver of ``c.method`` for ``box``."""
     smesh = structured_mesh(box, c.grid, c.mesh)
@@ -175,8 +162,7 @@ def single(c: Common, position: tuple[float, float] | None = None, theta: float 
     per = (True, True) if boundary == "periodic" else (False, False)
     box = Box(1.0, 1.0, per)
     pos = (0.5, 0.5) if position is None else position
-    P = Particles([pos], theta, c.alpha, c.radius)
-    check_placement(box, P, mesh_size(box, c))
+    P = _checked(box, [pos], theta, c.alpha, c.radius, mesh_size(box, c), "--position")
     return Scene("single", box, P, c, {"boundary": boundary, "theta0": theta, "position0": list(pos)})
 
 

@@ -320,23 +320,27 @@ class CutFEMMethod:
             u -= mean
             v -= mean
         p -= self._fluid_mean_pressure(p, disks, active_el, cut)
-        self._fill_interiors(u, particles, v, omega)
+        self._fill_interiors(u, particles, v, omega, disks)
         tm["velocities"] = time.perf_counter() - t0
         err = np.zeros(n)  # the squirming constraint is exact in the unknowns
         sol = FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
         sol.active_nodes = act_node
         return sol
 
-    def _fill_interiors(self, u, particles, v, omega):
+    def _fill_interiors(self, u, particles, v, omega, disks):
         """Nodal velocities inside the disks set to the particle's motion ``v + omega e_z x r + u_theta``
-        (the values there are not part of the fluid solution; this is what output shows)."""
+        (the values there are not part of the fluid solution; this is what output shows).
+        Only the nodes of the elements each disk covers or cuts are candidates."""
         from ..squirmer import u_theta
 
-        box = self.fluid.smesh.box
-        for i, c in enumerate(particles.x):
-            r = box.minimum_image(self.node_x - c)
-            k = np.nonzero(np.einsum("kd,kd->k", r, r) < particles.R**2)[0]
-            rk = r[k]
+        F = self.fluid
+        kv = len(self.vel_loc) // 2
+        box = F.smesh.box
+        for i, (c, q) in enumerate(zip(particles.x, disks)):
+            cand = np.unique(F.edofs[np.concatenate([q.inside, q.cut]), :kv])
+            r = box.minimum_image(self.node_x[cand] - c)
+            inside = np.einsum("kd,kd->k", r, r) < particles.R**2
+            k, rk = cand[inside], r[inside]
             u[k] = v[i] + omega[i] * np.stack([-rk[:, 1], rk[:, 0]], axis=1) + u_theta(
                 rk, np.zeros(2), particles.theta[i], particles.alpha[i], particles.R)
 

@@ -108,10 +108,16 @@ def pardiso_available() -> bool:
         return False
 
 
-def make_solver(name: str, indptr, indices, n):
-    """The solver ``name`` (``auto``: PARDISO when MKL loads, else SuperLU)."""
+def resolved_solver(name: str) -> str:
+    """The backend ``name`` stands for (``auto``: PARDISO when MKL loads, else SuperLU)."""
     if name not in BACKENDS:
         raise ValueError(f"unknown solver {name!r}")
     if name == "auto":
-        name = "pardiso" if pardiso_available() else "superlu"
+        return "pardiso" if pardiso_available() else "superlu"
+    return name
+
+
+def make_solver(name: str, indptr, indices, n):
+    """The solver ``name`` (see ``resolved_solver``)."""
+    name = resolved_solver(name)
     return (PardisoSolver if name == "pardiso" else SuperLUSolver)(indptr, indices, n)
