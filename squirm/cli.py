@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -23,8 +24,7 @@ except ImportError:  # pragma: no cover - older typer on top of click
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None, help="Fictitious-domain FEM simulator of 2D Stokesian squirmers.")
-run_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None,
-                      help="Run a scene and write its trajectory to HDF5 (H5MD layout).")
+run_app = typer.Typer(rich_markup_mode=None)
 app.add_typer(run_app, name="run")
 err = Console(stderr=True)
 out = Console()
@@ -50,6 +50,7 @@ Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (PARDISO i
 SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity and pressure every N steps (0: never).")]
 
 
+IntegratorOpt = Annotated[str, typer.Option("--integrator", help="Time integrator: euler (paper eq. 21), ab2 (Adams-Bashforth 2, one solve per step) or rk2 (midpoint, two solves per step).")]
 ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
 
 # name -> (annotation, default); defaults may be overridden per scene
@@ -59,7 +60,7 @@ COMMON_OPTIONS = {
     "t_end": (TEnd, None), "seed": (Seed, 0), "out_path": (Out, None), "overwrite": (Overwrite, False),
     "quiet": (Quiet, False), "mesh": (MeshOpt, "diagonal"), "cut_rule": (CutRule, "subcell"),
     "subcells": (Subcells, 4), "solver": (Solver, "auto"), "save_fields": (SaveFields, 0),
-    "contact": (ContactOpt, "osqp"),
+    "contact": (ContactOpt, "osqp"), "integrator": (IntegratorOpt, "euler"),
 }
 OUTPUT_KEYS = ("out_path", "overwrite", "quiet")
 
@@ -108,16 +109,72 @@ def _print_summary(rows, title):
     out.print(t)
 
 
-def _execute(scene, out_path, overwrite, quiet, summary):
-    from .runner import run_scene
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
+EXIT_DIVERGED = 3
 
-    path = output_path(out_path, overwrite)
-    res = run_scene(scene, path, quiet=quiet, console=err)
-    if not quiet:
+
+def _finish(scene, res, path, quiet, summary):
+    if not quiet and res.steps:
         _print_summary(summary(scene, res), f"squirm run {scene.name} -> {path}")
     if res.interrupted:
-        err.print(f"interrupted after {res.steps} steps; {path} holds them", markup=False)
-        raise typer.Exit(130)
+        err.print(f"interrupted by {signal.Signals(res.signal).name} after step {res.final_step - 1}; {path} holds "
+                  f"every step up to it. Continue with: squirm run --resume {path}", markup=False, soft_wrap=True)
+        raise typer.Exit(EXIT_SIGNAL.get(res.signal, 130))
+
+
+def _diverged(e, path):
+    err.print(f"squirm: error: the run diverged at {e}; {path} is valid up to the step before.",
+              markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(EXIT_DIVERGED)
+
+
+def _execute(scene, out_path, overwrite, quiet, summary):
+    from .runner import run_scene
+    from .stepper import DivergenceError
+
+    path = output_path(out_path, overwrite)
+    try:
+        res = run_scene(scene, path, quiet=quiet, console=err)
+    except DivergenceError as e:
+        _diverged(e, path)
+    _finish(scene, res, path, quiet, summary)
+
+
+SUMMARIES = {"single": "single_summary", "pair": "interaction_summary", "wall": "interaction_summary",
+             "suspension": "suspension_summary", "rheometer": "rheometer_summary"}
+
+
+@run_app.callback(invoke_without_command=True)
+def run_group(
+    ctx: typer.Context,
+    resume: Annotated[Optional[Path], typer.Option("--resume", help="Continue the run in this HDF5 file from its last complete step, with the parameters stored in it (only --t-end / --steps may change).")] = None,
+    t_end: Annotated[Optional[float], typer.Option("--t-end", help="With --resume: new final time [time units].")] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="With --resume: new total number of steps.")] = None,
+    quiet: Quiet = False,
+):
+    """Run a scene and write its trajectory to HDF5 (H5MD layout); --resume FILE continues one."""
+    if ctx.invoked_subcommand is not None:
+        if resume is not None or t_end is not None or steps is not None:
+            raise InputError("--resume", "give `squirm run --resume FILE [--t-end T | --steps N]` without a scene")
+        return
+    if resume is None:
+        out.print(ctx.get_help(), markup=False, highlight=False)
+        return
+    from . import runner
+    from .io import DamagedFileError
+    from .stepper import DivergenceError
+
+    if not resume.is_file():
+        raise InputError("--resume", f"{resume} does not exist")
+    if t_end is not None and steps is not None:
+        raise InputError("--steps", "give --t-end or --steps, not both")
+    try:
+        scene, res = runner.resume(resume, t_end, steps, quiet=quiet, console=err)
+    except DamagedFileError as e:
+        raise InputError("--resume", str(e)) from None
+    except DivergenceError as e:
+        _diverged(e, resume)
+    _finish(scene, res, resume, quiet, getattr(runner, SUMMARIES[scene.name]))
 
 
 @scene_command("single")
@@ -280,7 +337,7 @@ def main(argv: list[str] | None = None) -> int:
 
     warnings.showwarning = showwarning
     try:
-        app(args=argv, prog_name="squirm", standalone_mode=False)
+        rc = app(args=argv, prog_name="squirm", standalone_mode=False)
     except InputError as e:
         err.print(f"squirm: error: {e}", markup=False, highlight=False, soft_wrap=True)
         return 2
@@ -289,6 +346,11 @@ def main(argv: list[str] | None = None) -> int:
             out.print(e.ctx.get_help(), markup=False, highlight=False)
         return 0
     except _cx.UsageError as e:
+        if "--resume" in (argv if argv is not None else sys.argv) and isinstance(e, _cx.NoSuchOption):
+            err.print(f"squirm: error: --resume: the run continues with the parameters stored in its file; only "
+                      f"--t-end, --steps and --quiet may be given (got {e.option_name})", markup=False,
+                      highlight=False, soft_wrap=True)
+            return 2
         err.print(f"squirm: error: {e.format_message()}", markup=False, highlight=False, soft_wrap=True)
         return 2
     except typer.Exit as e:
@@ -296,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Abort:
         err.print("squirm: aborted", markup=False)
         return 130
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

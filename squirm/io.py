@@ -3,29 +3,44 @@
 ::
 
     /h5md                         attrs version; creator/{name, version}
-    /particles/squirmers/box      attrs dimension, boundary; edges
+    /particles/squirmers/box      attrs dimension, boundary, wall_speed; edges
     /particles/squirmers/{position, image, orientation, velocity, angular_velocity}/{step, time, value}
     /particles/squirmers/radius   (n,)
-    /observables/<name>/{step, time, value}   step_time, min_gap, constraint_error, ...
+    /observables/<name>/{step, time, value}   step_time, min_gap, fluid_velocity, ...
+    /integrity/crc32/{step, time, value}      CRC-32 of every per-step value of step k
     /parameters                   every input of the run as attributes
     /fields/{velocity, pressure}/{step, time, value}, /fields/mesh/{nodes, triangles}
 
-``velocity.value[k]`` is the velocity computed on configuration ``k``.  Within an
-appended step the ``step`` dataset is written last, so a reader that trusts only
-``len(step)`` never sees a half-written entry.
+``velocity.value[k]`` is the velocity of the update from configuration ``k`` to
+``k + 1``.  Crash safety: the file is written in HDF5's SWMR mode (from the
+first flushed step on), whose ordered metadata writes leave a file that opens
+whenever the writer is killed, SIGKILL included; the CRC of step ``k`` is
+written after all of its values, so a reader trusts step ``k`` only if its CRC
+is there and matches (a truncated or half-written step is dropped, not shown).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from . import __version__
+from .h5repair import needs_repair, repaired_copy, superblock
 
 PARTICLES = "particles/squirmers"
+SERIES = ("position", "image", "orientation", "velocity", "angular_velocity")
+CRC = "integrity/crc32"
+META_BLOCK = 2**20  # metadata aggregated at the front, so the tail of a file holds the newest steps' data
+
+
+class DamagedFileError(OSError):
+    """The file cannot be read at all (not a squirm HDF5 file, or damaged beyond repair)."""
 
 
 def _time_series(group: h5py.Group, name: str, shape: tuple, dtype=float) -> h5py.Group:
@@ -33,7 +48,7 @@ def _time_series(group: h5py.Group, name: str, shape: tuple, dtype=float) -> h5p
     if "value" not in g:
         g.create_dataset("step", shape=(0,), maxshape=(None,), dtype=np.int64, chunks=(256,))
         g.create_dataset("time", shape=(0,), maxshape=(None,), dtype=float, chunks=(256,))
-        chunk = (max(1, min(64, 2**20 // max(1, int(np.prod(shape)) * 8))),) + tuple(max(1, k) for k in shape)
+        chunk = (1,) + tuple(max(1, k) for k in shape)  # one step per chunk: the newest data at the end of the file
         maxshape = (None,) + tuple(k if k else None for k in shape)  # an empty axis (no particle) may not chunk
         g.create_dataset("value", shape=(0,) + shape, maxshape=maxshape, dtype=dtype, chunks=chunk)
     return g
@@ -47,6 +62,14 @@ def _append(g: h5py.Group, step: int, time: float, value) -> None:
         d[n] = v
 
 
+def _crc(step: int, time: float, values) -> int:
+    """CRC-32 of a step: its number, time and every per-step value (in a fixed order)."""
+    c = zlib.crc32(np.array([step], np.int64).tobytes() + np.array([time], float).tobytes())
+    for v in values:
+        c = zlib.crc32(np.ascontiguousarray(v).tobytes(), c)
+    return c
+
+
 def _attr(v):
     if v is None:
         return "none"
@@ -58,11 +81,12 @@ def _attr(v):
 
 
 class Writer:
-    """Appends a run to one HDF5 file; the file is valid after every ``flush``."""
+    """Appends a run to one HDF5 file; after every ``flush`` the file is complete up to
+    the last recorded step, and stays readable if the process dies at any moment."""
 
     def __init__(self, path: str | Path, box, particles, parameters: dict, mesh=None, mode: str = "w"):
         self.path = Path(path)
-        self.f = h5py.File(self.path, mode)
+        self.f = h5py.File(self.path, mode, libver="latest", meta_block_size=META_BLOCK)
         f = self.f
         if mode == "w":
             h = f.create_group("h5md")
@@ -76,9 +100,13 @@ class Writer:
             b = pg.create_group("box")
             b.attrs["dimension"] = 2
             b.attrs["boundary"] = np.array(box.boundary, dtype="S8")
+            b.attrs["wall_speed"] = np.array(box.wall_speed, dtype=float)
             b.create_dataset("edges", data=box.lengths)
             pg.create_dataset("radius", data=np.full(len(particles), particles.R))
             pg.create_dataset("alpha", data=particles.alpha)
+            ini = pg.create_group("initial")  # configuration 0, for a resume before step 0 completed
+            ini.create_dataset("position", data=particles.x.reshape(-1, 2))
+            ini.create_dataset("orientation", data=particles.theta)
             par = f.create_group("parameters")
             for k, v in parameters.items():
                 par.attrs[k] = _attr(v)
@@ -97,6 +125,14 @@ class Writer:
             "velocity": _time_series(pg, "velocity", (self.n, 2)),
             "angular_velocity": _time_series(pg, "angular_velocity", (self.n,)),
         }
+        self.crc = _time_series(f, CRC, (), np.int64)
+        self.swmr = False
+        if mode != "w":  # appending to a file whose series all exist: crash-safe at once
+            self._start_swmr()
+
+    def _start_swmr(self) -> None:
+        self.f.swmr_mode = True
+        self.swmr = True
 
     def configuration(self, step: int, time: float, particles) -> None:
         _append(self.g["image"], step, time, particles.image)
@@ -107,25 +143,34 @@ class Writer:
         _append(self.g["angular_velocity"], step, time, omega)
         _append(self.g["velocity"], step, time, v)
 
+    def _series(self, group: str, name: str, value: np.ndarray) -> h5py.Group:
+        if self.swmr and name not in self.f.get(group, {}):
+            raise RuntimeError(f"{group}/{name} first written after step 0: every series must start at step 0")
+        return _time_series(self.f.require_group(group), name, value.shape)
+
     def observable(self, name: str, step: int, time: float, value) -> None:
         value = np.asarray(value, dtype=float)
-        g = _time_series(self.f.require_group("observables"), name, value.shape)
-        _append(g, step, time, value)
+        _append(self._series("observables", name, value), step, time, value)
 
     def field(self, name: str, step: int, time: float, value) -> None:
         value = np.asarray(value, dtype=float)
-        g = _time_series(self.f.require_group("fields"), name, value.shape)
-        _append(g, step, time, value)
+        _append(self._series("fields", name, value), step, time, value)
 
     def record(self, rec, observables: dict | None = None) -> None:
-        """One step: configuration k, the velocities computed on it, observables."""
+        """One step: configuration k, the velocities of the update, observables; its CRC last."""
         self.configuration(rec.step, rec.time, rec.particles)
         self.velocities(rec.step, rec.time, rec.v, rec.omega)
-        for k, v in (observables or {}).items():
+        obs = {k: np.asarray(v, dtype=float) for k, v in (observables or {}).items()}
+        for k, v in obs.items():
             self.observable(k, rec.step, rec.time, v)
+        values = [np.asarray(x) for x in (rec.particles.x, rec.particles.image, rec.particles.theta, rec.v, rec.omega)]
+        values += [obs[k] for k in sorted(obs)]
+        _append(self.crc, rec.step, rec.time, _crc(rec.step, rec.time, values))
 
     def flush(self) -> None:
         self.f.flush()
+        if not self.swmr:  # every series now exists (step 0 written): switch to crash-safe appends
+            self._start_swmr()
 
     def close(self) -> None:
         if self.f.id.valid:
@@ -138,33 +183,148 @@ class Writer:
         self.close()
 
 
-def _read_series(g: h5py.Group) -> dict:
-    n = g["step"].shape[0]
-    return {"step": g["step"][:n], "time": g["time"][:n], "value": g["value"][:n]}
+@contextmanager
+def open_file(path: str | Path):
+    """Open a run read-only: also while it is being written, after its writer was
+    killed (SWMR read) and after its tail was cut (a padded copy, ``h5repair``)."""
+    path = Path(path)
+    tmp = None
+    try:
+        sb = superblock(path)
+        if needs_repair(path):
+            tmp = repaired_copy(path, path.with_name(f".{path.name}.repair-tmp"))
+            f = h5py.File(tmp, "r", locking=False)
+        else:
+            f = h5py.File(path, "r", swmr=bool(sb and sb.flags), locking=False)
+    except OSError as e:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+        raise DamagedFileError(f"{path}: not a readable squirm HDF5 file ({e})") from None
+    try:
+        yield f
+    finally:
+        f.close()
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+
+
+def complete_steps(f: h5py.File) -> int:
+    """Number of leading steps whose every value is present and matches its CRC."""
+    pg = f[PARTICLES]
+    if CRC not in f:  # written before the integrity record existed: trust the step counters
+        return int(min(pg[n]["step"].shape[0] for n in ("velocity", "angular_velocity")))
+    obs = f.get("observables", {})
+    groups = [pg[s] for s in SERIES] + [obs[name] for name in sorted(obs)]
+    n = min([f[CRC]["step"].shape[0]] + [g[d].shape[0] for g in groups for d in ("step", "value")])
+    steps, times, crcs = (f[CRC][d][:n] for d in ("step", "time", "value"))
+    values = [g["value"][:n] for g in groups]
+    for k in range(n):
+        if steps[k] != steps[0] + k or _crc(int(steps[k]), float(times[k]), [v[k] for v in values]) != crcs[k]:
+            return k
+    return n
+
+
+def _read_series(g: h5py.Group, n: int | None = None) -> dict:
+    m = g["step"].shape[0] if n is None else min(n, g["step"].shape[0])
+    return {"step": g["step"][:m], "time": g["time"][:m], "value": g["value"][:m]}
 
 
 def read(path: str | Path) -> dict:
-    """Everything a run wrote, as numpy arrays and dicts (complete steps only)."""
-    out: dict = {}
-    with h5py.File(path, "r") as f:
-        pg = f[PARTICLES]
-        out["box"] = {
-            "edges": pg["box/edges"][()],
-            "boundary": [b.decode() for b in pg["box"].attrs["boundary"]],
-            "dimension": int(pg["box"].attrs["dimension"]),
-        }
-        out["radius"] = pg["radius"][()]
-        out["alpha"] = pg["alpha"][()]
-        for name in ("position", "image", "orientation", "velocity", "angular_velocity"):
-            out[name] = _read_series(pg[name])
-        out["observables"] = {k: _read_series(g) for k, g in f.get("observables", {}).items()}
-        out["parameters"] = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["parameters"].attrs.items()}
-        out["fields"] = {}
-        if "fields" in f:
-            for k, g in f["fields"].items():
-                if k == "mesh":
-                    out["mesh"] = {kk: g[kk][()] for kk in g}
-                else:
-                    out["fields"][k] = _read_series(g)
-        out["h5md"] = {"version": f["h5md"].attrs["version"], "creator": dict(f["h5md/creator"].attrs)}
+    """Everything a run wrote, as numpy arrays and dicts: the complete steps only.
+
+    ``position`` etc. hold configurations ``0..K-1`` plus, for a run that ended
+    normally, the final configuration ``K``; ``velocity`` and the observables the
+    ``K`` complete steps; ``complete_steps = K``; ``damaged`` is true if entries
+    after the last complete step were dropped.
+    """
+    with open_file(path) as f:
+        try:
+            return _read(f)
+        except (KeyError, OSError, RuntimeError) as e:
+            raise DamagedFileError(f"{path}: damaged beyond its complete steps ({e})") from None
+
+
+def _final_is_valid(out: dict, K: int) -> bool:
+    """The configuration after the last step (not covered by a CRC) must be the one the
+    stepper computes from step ``K - 1``: ``wrap(x + dt v)``, bit for bit."""
+    from .geometry import Box
+
+    x, img = out["position"]["value"], out["image"]["value"]
+    if len(x) != K + 1 or K == 0:
+        return len(x) <= K + 1  # nothing to check beyond the complete steps
+    b = out["box"]
+    box = Box(float(b["edges"][0]), float(b["edges"][1]), tuple(s == "periodic" for s in b["boundary"]))
+    dt = float(out["parameters"]["dt"])
+    xn, di = box.wrap(x[K - 1] + dt * out["velocity"]["value"][K - 1])
+    th = out["orientation"]["value"][K - 1] + dt * out["angular_velocity"]["value"][K - 1]
+    return (np.array_equal(xn, x[K]) and np.array_equal(img[K - 1] + di, img[K])
+            and np.array_equal(th, out["orientation"]["value"][K]) and out["position"]["step"][K] == K + out["position"]["step"][0])
+
+
+def _read(f: h5py.File) -> dict:
+    K = complete_steps(f)
+    pg = f[PARTICLES]
+    written = f[CRC]["step"].shape[0] if CRC in f else K
+    out: dict = {"complete_steps": K, "damaged": K < written}
+    out["box"] = {
+        "edges": pg["box/edges"][()],
+        "boundary": [b.decode() for b in pg["box"].attrs["boundary"]],
+        "dimension": int(pg["box"].attrs["dimension"]),
+        "wall_speed": tuple(float(s) for s in pg["box"].attrs.get("wall_speed", (0.0, 0.0))),
+    }
+    out["radius"] = pg["radius"][()]
+    out["alpha"] = pg["alpha"][()]
+    if "initial" in pg:
+        out["initial"] = (pg["initial/position"][()], pg["initial/orientation"][()])
+    out["parameters"] = {k: (v.item() if hasattr(v, "item") else v) for k, v in f["parameters"].attrs.items()}
+    for name in ("position", "image", "orientation"):  # + the configuration after the last step, if sound
+        out[name] = _read_series(pg[name], K + 1)
+    for name in ("velocity", "angular_velocity"):
+        out[name] = _read_series(pg[name], K)
+    if not _final_is_valid(out, K):
+        out["damaged"] = out["damaged"] or len(out["position"]["step"]) > K
+        for name in ("position", "image", "orientation"):
+            out[name] = {k: v[:K] for k, v in out[name].items()}
+    out["observables"] = {k: _read_series(g, K) for k, g in f.get("observables", {}).items()}
+    out["fields"] = {}
+    if "fields" in f:
+        last = int(out["velocity"]["step"][-1]) if K else -1
+        for k, g in f["fields"].items():
+            if k == "mesh":
+                out["mesh"] = {kk: g[kk][()] for kk in g}
+            else:
+                s = _read_series(g)
+                keep = s["step"] <= last
+                out["fields"][k] = {kk: vv[keep] for kk, vv in s.items()}
+    out["h5md"] = {"version": f["h5md"].attrs["version"], "creator": dict(f["h5md/creator"].attrs)}
     return out
+
+
+def rewrite_prefix(path: str | Path, K: int) -> None:
+    """Replace ``path`` by a copy holding its first ``K`` complete steps (for ``--resume``).
+
+    The copy is written beside the file and renamed over it only when closed, so an
+    interruption here leaves the original untouched.  Configurations are cut to
+    ``K`` (configuration ``K`` is recomputed from step ``K - 1``).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.resume-tmp")
+    with open_file(path) as src, h5py.File(tmp, "w", libver="latest") as dst:
+        for name in src:
+            src.copy(src[name], dst, name=name)
+        first = {}
+
+        def trim(name, obj):
+            if isinstance(obj, h5py.Group) and "step" in obj and "value" in obj and not name.startswith("fields"):
+                for d in ("step", "time", "value"):
+                    obj[d].resize(min(K, obj[d].shape[0]), axis=0)
+            elif isinstance(obj, h5py.Group) and name.startswith("fields/") and "step" in obj:
+                first[name] = obj
+
+        dst.visititems(trim)
+        last = int(dst[PARTICLES]["velocity"]["step"][K - 1]) if K else -1
+        for g in first.values():
+            m = int(np.searchsorted(g["step"][:], last, side="right"))
+            for d in ("step", "time", "value"):
+                g[d].resize(m, axis=0)
+    os.replace(tmp, path)

@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from .fem.solvers import resolved_solver
+from .geometry import Particles
 from .io import Writer
 from .scenes import Scene, build_method
 from .squirmer import reference_speed, swim_direction
@@ -52,7 +53,23 @@ def _graceful():
             signal.signal(s, h)
 
 
-def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | None = None) -> RunResult:
+@dataclass
+class State:
+    """Where a run continues from: configuration ``step``, its time, the AB2 history."""
+
+    particles: object
+    step: int
+    time: float
+    history: tuple | None = None
+
+
+def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | None = None,
+              state: State | None = None, n_steps: int | None = None) -> RunResult:
+    """Run ``scene`` and write it to ``out``; with ``state``, append to ``out`` from there.
+
+    ``n_steps``: steps to do now (default: the scene's total minus those done).
+    A ``DivergenceError`` closes the file (valid up to the last good step) and propagates.
+    """
     console = console or Console(stderr=True)
     c = scene.common
     t0 = time.perf_counter()
@@ -67,53 +84,101 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
         from .contact import Contacts
 
         contacts = Contacts(h=smesh.h, solver=c.contact)
-    sim = Simulation(scene.box, scene.particles, method, c.dt, project=contacts)
-    n = c.n_steps()
+    start = state or State(scene.particles, 0, 0.0)
+    sim = Simulation(scene.box, start.particles, method, c.dt, project=contacts, t0=start.time, step0=start.step,
+                     integrator=c.integrator, history=start.history)
+    n = c.n_steps() - start.step if n_steps is None else n_steps
     records = []
-    interrupted = False
-    with Writer(out, scene.box, scene.particles, params, mesh=smesh if c.save_fields else None) as w, _graceful() as flag:
+    signum = None
+    writer = (Writer(out, scene.box, scene.particles, params, mesh=smesh if c.save_fields else None) if state is None
+              else Writer(out, scene.box, scene.particles, params, mode="a"))
+    with writer as w, _graceful() as flag:
         progress = Progress(
             TextColumn(f"[bold]{scene.name}"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
             TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.fields[info]}"),
             console=console, disable=quiet, transient=False,
         )
-        with progress:
-            task = progress.add_task("run", total=n, info="")
-            for rec in sim.run(n):
-                sol = rec.solution
-                obs = {
-                    "step_time": rec.step_time,
-                    "min_gap": rec.min_gap,
-                    "constraint_error": sol.constraint_error,
-                    "solve_residual": sol.residual,
-                }
-                if scene.name == "rheometer":
-                    obs["eta_app"] = eta_app(method.fluid, sol.reaction, scene.box)
-                contact_s = 0.0
-                if contacts is not None:
-                    obs["active_contacts"] = contacts.active
-                    contact_s = contacts.seconds
-                w.record(rec, obs)
-                if c.save_fields and rec.step % c.save_fields == 0:
-                    w.field("velocity", rec.step, rec.time, sol.u[smesh.node_map])
-                    w.field("pressure", rec.step, rec.time, sol.p[smesh.node_map])
-                w.flush()
-                records.append({"v": rec.v, "omega": rec.omega, "step_time": rec.step_time, "contact_s": contact_s,
-                                "active": contacts.active if contacts is not None else 0,
-                                "constraint_error": sol.constraint_error, "residual": sol.residual,
-                                "theta": rec.particles.theta,
-                                "timings": sol.timings, "min_gap": rec.min_gap, "eta_app": obs.get("eta_app")})
-                speed = float(np.max(np.linalg.norm(rec.v, axis=1))) if len(rec.v) else 0.0
-                progress.update(task, advance=1, info=f"max speed {speed:.4g}  {rec.step_time:.2f} s/step")
-                if flag["sig"] is not None:
-                    interrupted = True
-                    break
+        try:
+            with progress:
+                task = progress.add_task("run", total=max(n, 0), info="")
+                for rec in sim.run(max(n, 0)):
+                    records.append(_write_step(w, rec, scene, method, contacts, c, smesh))
+                    speed = float(np.max(np.linalg.norm(rec.v, axis=1))) if len(rec.v) else 0.0
+                    progress.update(task, advance=1, info=f"min gap {rec.min_gap:.3g}  max speed {speed:.4g}  "
+                                                          f"{rec.step_time:.2f} s/step")
+                    if flag["sig"] is not None:
+                        signum = flag["sig"]
+                        break
+        finally:  # also after a DivergenceError: the file ends with the last good step
             w.configuration(sim.step_index, sim.time, sim.particles)
             w.flush()
-    res = RunResult(Path(out), len(records), interrupted, records, smesh.h, smesh.dx, setup)
+    res = RunResult(Path(out), len(records), signum is not None, records, smesh.h, smesh.dx, setup)
+    res.signal = signum
+    res.final_step = sim.step_index
     res.final = sim.particles
     res.min_gap_final = min_gap(scene.box, sim.particles)
     return res
+
+
+def _write_step(w: Writer, rec, scene, method, contacts, c, smesh) -> dict:
+    """Observables of one step to the file (then flush); the summary numbers returned."""
+    sol = rec.solution
+    obs = {
+        "step_time": rec.step_time,
+        "min_gap": rec.min_gap,
+        "constraint_error": sol.constraint_error,
+        "solve_residual": sol.residual,
+        "fluid_velocity": rec.u,
+        "fluid_angular_velocity": rec.w,
+    }
+    if scene.name == "rheometer":
+        obs["eta_app"] = eta_app(method.fluid, sol.reaction, scene.box)
+    contact_s = 0.0
+    if contacts is not None:
+        obs["active_contacts"] = contacts.active
+        contact_s = contacts.seconds
+    w.record(rec, obs)
+    if c.save_fields and rec.step % c.save_fields == 0:
+        w.field("velocity", rec.step, rec.time, sol.u[smesh.node_map])
+        w.field("pressure", rec.step, rec.time, sol.p[smesh.node_map])
+    w.flush()
+    return {"v": rec.v, "omega": rec.omega, "step_time": rec.step_time, "contact_s": contact_s,
+            "active": contacts.active if contacts is not None else 0,
+            "constraint_error": sol.constraint_error, "residual": sol.residual,
+            "theta": rec.particles.theta,
+            "timings": sol.timings, "min_gap": rec.min_gap, "eta_app": obs.get("eta_app")}
+
+
+def resume(path: Path, t_end: float | None = None, steps: int | None = None, quiet: bool = False,
+           console: Console | None = None) -> tuple[Scene, RunResult]:
+    """Continue the run in ``path`` from its last complete step (``squirm run --resume``).
+
+    The scene is rebuilt from the parameters stored in the file; configuration
+    ``K`` is recomputed from step ``K - 1`` exactly as the stepper computed it,
+    and the AB2 history is the stored fluid velocity of step ``K - 1``, so the
+    continuation equals an uninterrupted run.  ``t_end`` / ``steps`` replace
+    the stored total.
+    """
+    from .io import read, rewrite_prefix
+    from .scenes import scene_from_file
+    from .stepper import advance
+
+    d = read(path)
+    K = d["complete_steps"]
+    scene = scene_from_file(d, t_end, steps)
+    if K:
+        P = Particles(d["position"]["value"][K - 1], d["orientation"]["value"][K - 1], scene.particles.alpha,
+                      scene.particles.R, d["image"]["value"][K - 1])
+        P = advance(scene.box, P, d["velocity"]["value"][K - 1], d["angular_velocity"]["value"][K - 1], scene.common.dt)
+        t = float(d["velocity"]["time"][K - 1]) + scene.common.dt
+        obs = d["observables"]
+        hist = ((obs["fluid_velocity"]["value"][K - 1], obs["fluid_angular_velocity"]["value"][K - 1])
+                if "fluid_velocity" in obs else None)
+        state = State(P, K, t, hist)
+    else:
+        state = State(scene.particles, 0, 0.0)
+    rewrite_prefix(path, K)
+    return scene, run_scene(scene, path, quiet=quiet, console=console, state=state)
 
 
 def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:

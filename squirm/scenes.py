@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +64,7 @@ class Common:
     solver: str = "auto"
     save_fields: int = 0
     contact: str = "osqp"
+    integrator: str = "euler"
 
     def n_steps(self) -> int:
         if self.t_end is not None:
@@ -115,6 +116,10 @@ def check_common(c: Common, particles: bool = True) -> None:
 
     if c.contact not in SOLVERS:
         raise InputError("--contact", f"must be one of {', '.join(SOLVERS)} (got {c.contact!r})")
+    from .stepper import INTEGRATORS
+
+    if c.integrator not in INTEGRATORS:
+        raise InputError("--integrator", f"must be one of {', '.join(INTEGRATORS)} (got {c.integrator!r})")
     if c.save_fields < 0:
         raise InputError("--save-fields", f"must be >= 0 (got {c.save_fields})")
     cells = 2 * c.radius * c.grid
@@ -260,6 +265,36 @@ def rheometer(c: Common, n: int | None = None, fraction: float | None = None, in
                                           "shear_rate": gamma_dot, "phi": phi if phi is not None else "none",
                                           "alpha_used": P.alpha.max() if len(P) else c.alpha,
                                           "init": str(init) if init else "none"})
+
+
+def scene_from_file(d: dict, t_end: float | None = None, steps: int | None = None) -> Scene:
+    """The scene a run file was made from (``read(path)``), its configuration 0 included.
+
+    ``t_end`` / ``steps`` replace the stored length of the run.
+    """
+    par = dict(d["parameters"])
+    if par.get("scene") not in ("single", "pair", "wall", "suspension", "rheometer"):
+        raise InputError("--resume", f"the file does not name a scene (scene = {par.get('scene')!r})")
+    cast = {"int": int, "float": float, "str": str, "int | None": int, "float | None": float}
+    kw = {}
+    for f in fields(Common):
+        if f.name in par:
+            v = par.pop(f.name)
+            kw[f.name] = None if isinstance(v, str) and v == "none" else cast[f.type](v)
+    c = Common(**kw)
+    if t_end is not None:
+        c.t_end, c.steps = float(t_end), None
+    elif steps is not None:
+        c.t_end, c.steps = None, int(steps)
+    check_common(c, particles=False)
+    b = d["box"]
+    box = Box(float(b["edges"][0]), float(b["edges"][1]), tuple(s == "periodic" for s in b["boundary"]),
+              tuple(b["wall_speed"]))
+    x0, theta0 = d.get("initial") or (d["position"]["value"][0], d["orientation"]["value"][0])
+    P = Particles(x0, theta0, d["alpha"], c.radius)
+    for k in ("scene", "h", "dx", "n_dof", "solver_backend", "element_used", "mu", "n_particles", "code_version"):
+        par.pop(k, None)
+    return Scene(d["parameters"]["scene"], box, P, c, par)
 
 
 def output_path(path: Path, overwrite: bool) -> Path:

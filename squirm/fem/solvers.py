@@ -5,13 +5,17 @@
   (ordering, phase 11) is done once for the pattern, each step only refactors
   numerically (phase 22) and solves (phase 33).  Weighted matching and scaling
   are on (recommended for saddle-point systems), with two steps of iterative
-  refinement.
+  refinement, and conditional numerical reproducibility (``iparm[34]``): without
+  it two identical runs differ by ~1e-12 in the angular velocities (threaded
+  round-off), which would make a resumed run differ from an uninterrupted one.
 * ``superlu``: SciPy's SuperLU on the full matrix; the pure-SciPy fallback, used
   automatically when MKL cannot be loaded.  SciPy exposes no reuse of the
   symbolic analysis, so each step factors from scratch.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import scipy.sparse as sp
@@ -67,6 +71,7 @@ class PardisoSolver(_Base):
         ps.set_iparm(10, 8)  # pivot perturbation 1e-8
         ps.set_iparm(11, 1)  # scaling
         ps.set_iparm(13, 1)  # weighted matching
+        ps.set_iparm(34, max(1, os.cpu_count() or 1))  # reproducible results (CNR) for this thread count
         ps.set_iparm(35, 0)  # one-based (pypardiso adds 1)
         self._ps = ps
         self._analysed = False
