@@ -51,6 +51,7 @@ SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity a
 
 
 IntegratorOpt = Annotated[str, typer.Option("--integrator", help="Time integrator: euler (paper eq. 21), ab2 (Adams-Bashforth 2, one solve per step) or rk2 (midpoint, two solves per step).")]
+ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of options (keys as the option names, e.g. t-end = 8.0); the command line wins over it.")]
 ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
 
 # name -> (annotation, default); defaults may be overridden per scene
@@ -65,11 +66,12 @@ COMMON_OPTIONS = {
 OUTPUT_KEYS = ("out_path", "overwrite", "quiet")
 
 
-def scene_command(name: str, help_defaults: str = "", **defaults):
+def scene_command(name: str, exclusive: tuple = (), **defaults):
     """Register ``squirm run NAME`` with the scene's own options plus every shared one.
 
     The wrapped function receives ``common`` (a ``Common``) and the output options
-    ``out_path``, ``overwrite``, ``quiet`` besides its own parameters.
+    ``out_path``, ``overwrite``, ``quiet`` besides its own parameters.  ``exclusive``:
+    pairs of options that may not both be given (on the command line or in --config).
     """
     def deco(fn):
         own = [p for p in inspect.signature(fn, eval_str=True).parameters.values() if p.name not in ("common", *OUTPUT_KEYS)]
@@ -81,12 +83,26 @@ def scene_command(name: str, help_defaults: str = "", **defaults):
             shared.append(inspect.Parameter(key, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
 
         @functools.wraps(fn)
-        def wrapper(**kw):
+        def wrapper(ctx: typer.Context, **kw):
+            from typer._click.core import ParameterSource
+
+            cfg = kw.pop("config")
+            given = {k for k in kw if ctx.get_parameter_source(k) == ParameterSource.COMMANDLINE}
+            if cfg is not None:
+                from . import config
+
+                given |= config.apply(ctx, name, cfg, kw)
+            for a, b in exclusive:
+                if a in given and b in given:
+                    raise InputError(f"--{b.replace('_', '-')}", f"give --{a.replace('_', '-')} or "
+                                     f"--{b.replace('_', '-')}, not both")
             out_kw = {k: kw.pop(k) for k in OUTPUT_KEYS}
             common = Common(**{k: kw.pop(k) for k in list(kw) if k in COMMON_OPTIONS})
             return fn(common=common, **out_kw, **kw)
 
-        wrapper.__signature__ = inspect.Signature(own + shared)
+        ctx_param = inspect.Parameter("ctx", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=typer.Context)
+        cfg = inspect.Parameter("config", inspect.Parameter.KEYWORD_ONLY, default=None, annotation=ConfigOpt)
+        wrapper.__signature__ = inspect.Signature([ctx_param] + own + shared + [cfg])
         return run_app.command(name)(wrapper)
 
     return deco
@@ -232,7 +248,7 @@ def run_suspension(
     _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet, suspension_summary)
 
 
-@scene_command("rheometer", grid=350, radius=0.015)
+@scene_command("rheometer", exclusive=(("phi", "alpha"),), grid=350, radius=0.015)
 def run_rheometer(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
@@ -337,7 +353,15 @@ def main(argv: list[str] | None = None) -> int:
 
     warnings.showwarning = showwarning
     try:
-        rc = app(args=argv, prog_name="squirm", standalone_mode=False)
+        args = list(sys.argv[1:] if argv is None else argv)
+        if args[:1] == ["run"] and "--config" in args and (len(args) < 2 or args[1].startswith("-")):
+            from .config import scene_of  # `squirm run --config FILE`: the scene named in the file
+
+            i = args.index("--config")
+            if i + 1 >= len(args):
+                raise InputError("--config", "give a TOML file")
+            args.insert(1, scene_of(Path(args[i + 1])))
+        rc = app(args=args, prog_name="squirm", standalone_mode=False)
     except InputError as e:
         err.print(f"squirm: error: {e}", markup=False, highlight=False, soft_wrap=True)
         return 2

@@ -84,20 +84,39 @@ class Scene:
         return {"scene": self.name, **asdict(self.common), **self.extra}
 
 
+MAX_GRID = 2000  # P2 at grid 2000: 3.2e7 unknowns, beyond this machine's memory
+MAX_STEPS = 10**7
+
+
+def _finite(option: str, value) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(option, f"must be a finite number (got {value})")
+
+
 def check_common(c: Common, particles: bool = True) -> None:
-    if c.grid < 8:
-        raise InputError("--grid", f"must be >= 8 cells per unit length (got {c.grid})")
-    if not c.radius > 0:
-        raise InputError("--radius", f"must be > 0 (got {c.radius})")
+    """Every shared option against its unit and range, before any work."""
+    for option, value in (("--grid", c.grid), ("--radius", c.radius), ("--alpha", c.alpha), ("--eps", c.eps),
+                          ("--dt", c.dt)):
+        _finite(option, value)
+    if not 8 <= c.grid <= MAX_GRID:
+        raise InputError("--grid", f"must be in [8, {MAX_GRID}] cells per unit length (got {c.grid})")
+    if not 0 < c.radius < 0.5:
+        raise InputError("--radius", f"must be in (0, 0.5) box units (got {c.radius})")
     lo, hi = EPS_RANGE
     if not lo <= c.eps <= hi:
         raise InputError("--eps", f"must be in [{lo:g}, {hi:g}] (got {c.eps:g})")
     if not c.dt > 0:
         raise InputError("--dt", f"must be > 0 (got {c.dt:g})")
-    if c.t_end is not None and not c.t_end > 0:
-        raise InputError("--t-end", f"must be > 0 (got {c.t_end:g})")
-    if c.t_end is None and (c.steps is None or c.steps < 1):
-        raise InputError("--steps", f"must be >= 1 (got {c.steps})")
+    if c.t_end is not None:
+        _finite("--t-end", c.t_end)
+        if not c.t_end > 0:
+            raise InputError("--t-end", f"must be > 0 (got {c.t_end:g})")
+    if c.t_end is None and (c.steps is None or not 1 <= c.steps <= MAX_STEPS):
+        raise InputError("--steps", f"must be in [1, {MAX_STEPS}] (got {c.steps})")
+    if c.n_steps() > MAX_STEPS:
+        raise InputError("--t-end", f"t_end / dt = {c.t_end / c.dt:.3g} steps; at most {MAX_STEPS} (raise --dt)")
+    if not 0 <= c.seed < 2**63:
+        raise InputError("--seed", f"must be in [0, 2^63) (got {c.seed})")
     if c.method not in METHODS:
         raise InputError("--method", f"must be one of {', '.join(METHODS)} (got {c.method!r})")
     if c.element not in ELEMENT_CHOICES:
@@ -167,6 +186,9 @@ def single(c: Common, position: tuple[float, float] | None = None, theta: float 
     per = (True, True) if boundary == "periodic" else (False, False)
     box = Box(1.0, 1.0, per)
     pos = (0.5, 0.5) if position is None else position
+    for v in pos:
+        _finite("--position", v)
+    _finite("--theta", theta)
     P = _checked(box, [pos], theta, c.alpha, c.radius, mesh_size(box, c), "--position")
     return Scene("single", box, P, c, {"boundary": boundary, "theta0": theta, "position0": list(pos)})
 
@@ -182,6 +204,7 @@ def _checked(box: Box, x, theta, alpha, R, h, option: str) -> Particles:
 def pair(c: Common, distance: float = 3.0) -> Scene:
     """Two squirmers at ``(0.5, 0.5 -/+ D R/2)``, both ``theta = 0``, biperiodic (paper §6.2, Fig. 4)."""
     check_common(c)
+    _finite("--distance", distance)
     box = Box(1.0, 1.0, (True, True))
     R = c.radius
     x = [[0.5, 0.5 - distance * R / 2], [0.5, 0.5 + distance * R / 2]]
@@ -192,6 +215,8 @@ def pair(c: Common, distance: float = 3.0) -> Scene:
 def wall(c: Common, distance: float = 2.0, theta: float = 0.0) -> Scene:
     """One squirmer at ``(0.5, D R)`` between no-slip walls ``y = 0, 1``, periodic in x (Fig. 3)."""
     check_common(c)
+    _finite("--distance", distance)
+    _finite("--theta", theta)
     box = Box(1.0, 1.0, (True, False))
     R = c.radius
     P = _checked(box, [[0.5, distance * R]], theta, c.alpha, R, mesh_size(box, c), "--distance")
@@ -215,11 +240,12 @@ def _many(c: Common, box: Box, n, fraction, init, passive: bool, n_min: int) -> 
     if n is not None and fraction is not None:
         raise InputError("--fraction", "give --n or --fraction, not both")
     if fraction is not None:
+        _finite("--fraction", fraction)
         if not 0 < fraction < 0.9:
             raise InputError("--fraction", f"must be in (0, 0.9) (got {fraction:g})")
         n = max(1, int(round(fraction * box.area / (np.pi * R**2))))
-    if n < n_min:
-        raise InputError("--n", f"must be >= {n_min} (got {n})")
+    if not n_min <= n <= 100_000:
+        raise InputError("--n", f"must be in [{n_min}, 100000] (got {n})")
     try:
         x = random_placement(box, n, R, h, rng) if n else np.zeros((0, 2))
     except PlacementError as e:
@@ -248,6 +274,9 @@ def rheometer(c: Common, n: int | None = None, fraction: float | None = None, in
     """
     if wall_speed is not None and shear_rate is not None:
         raise InputError("--shear-rate", "give --wall-speed or --shear-rate, not both")
+    for option, v in (("--wall-speed", wall_speed), ("--shear-rate", shear_rate), ("--phi", phi)):
+        if v is not None:
+            _finite(option, v)
     S = 0.5 if wall_speed is None and shear_rate is None else (wall_speed if wall_speed is not None else 0.5 * shear_rate)
     if S == 0:
         raise InputError("--wall-speed" if wall_speed is not None else "--shear-rate",

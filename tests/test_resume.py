@@ -136,3 +136,31 @@ def test_overwrite_is_needed_to_replace_a_file(tmp_path, capsys):
     assert read(path)["complete_steps"] == 2  # untouched
     assert main([*base, "--steps", "1", "--overwrite"]) == 0
     assert read(path)["complete_steps"] == 1
+
+
+def test_divergence_stops_the_run_and_keeps_the_good_steps(tmp_path, capsys, monkeypatch):
+    import squirm.runner as runner
+
+    real = runner.build_method
+
+    def poisoned(box, c):
+        m = real(box, c)
+        solve, calls = m.solve, {"n": 0}
+
+        def bad_solve(P):
+            s = solve(P)
+            calls["n"] += 1
+            if calls["n"] == 3:
+                s.v[0, 1] = np.nan
+            return s
+
+        m.solve = bad_solve
+        return m
+
+    monkeypatch.setattr(runner, "build_method", poisoned)
+    path = tmp_path / "nan.h5"
+    rc = main(["run", "single", "--grid", "30", "--radius", "0.1", "--steps", "5", "--quiet", "--out", str(path)])
+    e = capsys.readouterr().err.strip().splitlines()[-1]
+    assert rc == 3 and "diverged at step 2" in e and "particle 0" in e and "Traceback" not in e
+    d = read(path)
+    assert d["complete_steps"] == 2 and not d["damaged"] and np.isfinite(d["velocity"]["value"]).all()
