@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from squirm import __version__
+from squirm.convergence import richardson
 from squirm.geometry import Box, Particles
 from squirm.scenes import Common, build_method
 from squirm.squirmer import reference_speed
@@ -88,14 +89,7 @@ def main():
                 row["reference"] = 0.0
                 row["reference_kind"] = "symmetry"
             elif len(grids) >= 2:
-                h = 1.0 / np.array(grids, dtype=float)
-                p = 2.0
-                if len(grids) >= 3:
-                    d1, d2 = vals[-2] - vals[-3], vals[-1] - vals[-2]
-                    if d1 * d2 > 0 and abs(d2) < abs(d1):
-                        p = float(np.log(abs(d1 / d2)) / np.log(h[-3] / h[-2]))
-                r = (h[-2] / h[-1]) ** p
-                row["reference"] = float(vals[-1] + (vals[-1] - vals[-2]) / (r - 1))
+                row["reference"], p = richardson(grids, vals)
                 row["reference_kind"] = f"Richardson, order {p:.2f}"
             if "reference" in row:
                 ref = row["reference"]

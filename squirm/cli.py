@@ -315,6 +315,93 @@ def viscosity_cmd(
     out.print(t)
 
 
+def _floats(text: str, option: str, positive: bool = True) -> list[float]:
+    try:
+        vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(option, f"expected numbers separated by commas (got {text!r})") from None
+    if not vals or any(not (v > 0 if positive else True) or v != v or v in (float("inf"),) for v in vals):
+        raise InputError(option, f"expected finite positive numbers separated by commas (got {text!r})")
+    return vals
+
+
+@app.command("convergence")
+def convergence_cmd(
+    case: Annotated[str, typer.Option(help="single (exact speed), pair, wall (Richardson), shear-disk (omega = -gamma_dot/2).")] = "single",
+    methods: Annotated[str, typer.Option(help="Methods, comma separated: cutfem, penalty, lagrange.")] = "cutfem,penalty,lagrange",
+    grids: Annotated[str, typer.Option(help="Cells per unit length, comma separated (the space study).")] = "40,80,160",
+    eps: Annotated[str, typer.Option("--eps", help="Penalty parameters eps [dimensionless], comma separated (penalty only).")] = "1e-2,1e-3,1e-4",
+    radius: Radius = 0.05,
+    dts: Annotated[Optional[str], typer.Option(help="Time steps [time units], comma separated: instead of the space study, the pair trajectory's error in dt on the first grid.")] = None,
+    integrators: Annotated[str, typer.Option(help="With --dts: integrators, comma separated (euler, ab2, rk2).")] = "euler,ab2,rk2",
+    t_end: Annotated[float, typer.Option("--t-end", help="With --dts: final time of the pair trajectory [time units].")] = 0.2,
+    out_dir: Annotated[Path, typer.Option("--out", help="Directory for convergence.csv and the error-against-time figure.")] = Path("outputs/convergence"),
+):
+    """Error against run time: the table, CSV and figure a user reads to pick --grid, --eps and --dt."""
+    from rich.progress import Progress
+
+    from . import convergence as cv
+    from .scenes import METHODS, check_common
+    from .stepper import INTEGRATORS
+
+    if case not in cv.CASES:
+        raise InputError("--case", f"must be one of {', '.join(cv.CASES)} (got {case!r})")
+    ms = [m.strip() for m in methods.split(",") if m.strip()]
+    bad = [m for m in ms if m not in METHODS]
+    if bad or not ms:
+        raise InputError("--methods", f"each must be one of {', '.join(METHODS)} (got {methods!r})")
+    gs = [int(g) for g in _floats(grids, "--grids")]
+    es = _floats(eps, "--eps")
+    with warnings.catch_warnings():  # coarse grids are the point of a convergence study
+        warnings.simplefilter("ignore")
+        for g in gs:
+            check_common(Common(grid=g, radius=radius))
+    for e in es:
+        check_common(Common(eps=e), particles=False)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError("--out", f"{out_dir} is not a directory")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+    if dts is not None:
+        ds = _floats(dts, "--dts")
+        ints = [i.strip() for i in integrators.split(",") if i.strip()]
+        if not ints or any(i not in INTEGRATORS for i in ints):
+            raise InputError("--integrators", f"each must be one of {', '.join(INTEGRATORS)} (got {integrators!r})")
+        if case != "pair":
+            raise InputError("--dts", "the time study runs the pair trajectory: use --case pair")
+        if not t_end > 0 or any(t_end / d < 2 for d in ds):
+            raise InputError("--t-end", f"must hold at least 2 steps of every --dts (got {t_end:g})")
+        jobs = [(i, d) for i in ints for d in ds] + [("rk2", min(ds) / 4)]  # the reference
+        with Progress(console=err) as pr:
+            task = pr.add_task("pair trajectories", total=len(jobs))
+            for i, d in jobs:
+                rows.append(cv.time_point(i, d, t_end, gs[0], radius, ms[0]))
+                pr.advance(task)
+        cv.add_time_errors(rows)
+        cols = ("integrator", "dt", "steps", "error", "order", "time_per_step_s")
+        title = f"pair trajectory to t = {t_end:g}, {ms[0]}, grid {gs[0]}, R = {radius:g} (reference: rk2 at dt = {min(ds) / 4:g})"
+    else:
+        jobs = list(cv.settings(ms, gs, es))
+        with Progress(console=err) as pr:
+            task = pr.add_task(f"{case}: solves", total=len(jobs))
+            for m, g, e in jobs:
+                rows.append(cv.space_point(case, m, g, e, radius))
+                pr.advance(task)
+        cv.add_errors(case, rows, radius)
+        cols = ("method", "element", "eps", "grid", "R_over_dx", "value", "reference", "rel_error", "order",
+                "time_per_step_s") + (("exterior_L2",) if case == "single" else ())
+        title = f"{case}: {cv.CASES[case].label}, R = {radius:g} (reference: {rows[-1]['reference_kind']})"
+    csv_path = cv.write_csv(rows, out_dir / "convergence.csv")
+    fig = cv.figure(rows, out_dir / "convergence.png", title, time_study=dts is not None)
+    t = Table(title=title)
+    for c in cols:
+        t.add_column(c)
+    for r in rows:
+        t.add_row(*(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
+    Console(width=max(out.width, 160)).print(t)
+    out.print(f"{csv_path}\n{fig}", markup=False)
+
+
 @app.command("plot")
 def plot_cmd(
     file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],

@@ -93,6 +93,24 @@ def _finite(option: str, value) -> None:
         raise InputError(option, f"must be a finite number (got {value})")
 
 
+# Speed error of a centred squirmer (R = 0.05, biperiodic unit box) at 3, 4, 5 cells per
+# diameter, measured with `squirm convergence --case single` (README 'Accuracy').
+COARSE_SPEED_ERROR = {
+    ("cutfem", "p2"): {3: "+2.1%", 4: "+1.3%", 5: "+0.6%"},
+    ("cutfem", "mini"): {3: "+20%", 4: "+11%", 5: "+11%"},
+    ("penalty", "mini"): {3: "+149%", 4: "+49%", 5: "+103%"},
+    ("lagrange", "mini"): {3: "+92%", 4: "+44%", 5: "+45%"},
+    ("lagrange", "p2"): {},
+}
+
+
+def _coarse_error(c: Common, cells: float) -> tuple[int, str]:
+    """The measured error at the nearest tabulated resolution at or below ``cells``."""
+    table = COARSE_SPEED_ERROR.get((c.method, element_of(c)), {})
+    d = max([k for k in table if k <= cells], default=None)
+    return (d, table[d]) if d is not None else (int(cells), "not measured")
+
+
 def check_common(c: Common, particles: bool = True) -> None:
     """Every shared option against its unit and range, before any work."""
     for option, value in (("--grid", c.grid), ("--radius", c.radius), ("--alpha", c.alpha), ("--eps", c.eps),
@@ -144,13 +162,12 @@ def check_common(c: Common, particles: bool = True) -> None:
     cells = 2 * c.radius * c.grid
     if not particles:
         return
-    if cells < 4:
-        raise InputError("--radius", f"a diameter spans {cells:.1f} cells; at least 4 are needed (raise --grid)")
+    if cells < 3:
+        raise InputError("--radius", f"a diameter spans {cells:.1f} cells; at least 3 are needed (raise --grid)")
     if cells < 8:
-        expect = ("tens of percent (measured +31% at 10 cells)" if c.method == "penalty" else
-                  "about 0.6% in speed (measured at 5 cells, P2 cut-FEM)" if element_of(c) == "p2" else
-                  "about 8% in speed (measured at 5 cells, mini cut-FEM)")
-        warnings.warn(f"a diameter spans only {cells:.1f} cells (< 8): expect errors of {expect}; "
+        d, err = _coarse_error(c, cells)
+        warnings.warn(f"a diameter spans only {cells:.1f} cells (< 8): the speed of one squirmer is {err} off at "
+                      f"{d} cells ({c.method}, {element_of(c)}; measured, tests/test_extreme.py); "
                       "see README 'Accuracy of the methods'", stacklevel=2)
 
 

@@ -1,0 +1,220 @@
+"""Error against run time (``squirm convergence``): the Pareto front of the methods.
+
+Space study (``--grids``, and ``--eps`` for the penalty method): one solve of a
+case on each setting, timed after a first solve (which carries the one-off
+symbolic analysis), and its error against
+
+* ``single``: the exact swimming speed of a centred squirmer in the biperiodic
+  unit box (DESIGN §2), and the exterior field against the dipole flow of DESIGN §1
+  on ``2R < r < 5R`` (relative L2 at the mesh vertices);
+* ``shear-disk``: a passive disk at the centre of the rheometer (walls at
+  ``-/+ 1/2 e_x``, shear rate 1) rotates at ``omega = -gamma_dot / 2`` in the
+  small-R limit; the confinement correction is ``O((R/H)^2)`` (0.25 % at
+  ``R/H = 0.05``), below the errors compared here;
+* ``pair`` (upper particle's omega, squirmers at ``(0.5, 0.5 -/+ 1.5 R)``) and
+  ``wall`` (omega at ``1.5 R`` from the wall ``y = 0``): no exact value; the
+  reference is the Richardson extrapolation of each method's two finest grids
+  with the order observed on its three finest (2 if not monotone).
+
+Time study (``--dts``): the pair trajectory to ``t_end`` on one mesh with each
+integrator and step; the error of the final state (positions and orientations)
+against the finest step of ``rk2`` and the observed order between steps.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .geometry import Box, Particles
+from .scenes import Common, build_method
+from .squirmer import exact_exterior, reference_speed
+from .stepper import Simulation
+
+CHANNEL = Box(1.0, 1.0, (True, False))
+SHEAR = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
+
+
+@dataclass
+class Case:
+    box: Box
+    particles: Callable[[float], Particles]
+    value: Callable  # FlowSolution -> float
+    label: str
+    exact: Callable[[float], float | None] = lambda R: None
+
+
+CASES = {
+    "single": Case(Box(), lambda R: Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: float(s.v[0, 0]),
+                   "speed", lambda R: reference_speed(R, 1.0, "periodic")),
+    "pair": Case(Box(), lambda R: Particles([[0.5, 0.5 - 1.5 * R], [0.5, 0.5 + 1.5 * R]], 0.0, 1.0, R),
+                 lambda s: float(s.omega[1]), "omega (upper, D = 3)"),
+    "wall": Case(CHANNEL, lambda R: Particles([[0.5, 1.5 * R]], 0.0, 1.0, R), lambda s: float(s.omega[0]),
+                 "omega (D = 1.5)"),
+    "shear-disk": Case(SHEAR, lambda R: Particles([[0.5, 0.5]], 0.0, 0.0, R), lambda s: float(s.omega[0]),
+                       "omega", lambda R: -0.5),
+}
+
+
+def exterior_l2(method, sol, R: float) -> float:
+    """Relative L2 error of the vertex velocities on ``2R < r < 5R`` against the dipole flow
+    plus a smooth background, a quadratic polynomial in ``x - x_0`` fitted by least squares.
+
+    In the biperiodic box the images of the dipole add, near the particle, a smooth
+    flow of order ``U R^2 / L^2`` times a lattice sum (uniform, then quadratic in
+    ``r``): against the bare unbounded dipole the relative error has a floor of
+    ~15 % at R = 0.05 and ~50 % at R = 0.1 that no refinement removes (0.9 % with
+    an affine fit); the fitted background takes out its Taylor expansion to second
+    order, and what is left is the discretisation error.
+    """
+    smesh = method.fluid.smesh
+    x = smesh.p.T
+    r = np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5)
+    sel = (r > 2 * R) & (r < 5 * R)
+    ue = exact_exterior(x[sel], np.array([0.5, 0.5]), 0.0, 1.0, R)
+    d = sol.u[smesh.node_map[sel]] - ue
+    X, Y = x[sel, 0] - 0.5, x[sel, 1] - 0.5
+    A = np.column_stack([np.ones_like(X), X, Y, X * X, X * Y, Y * Y])
+    d -= A @ np.linalg.lstsq(A, d, rcond=None)[0]
+    return float(np.sqrt((d**2).sum() / (ue**2).sum()))
+
+
+def settings(methods, grids, eps_list):
+    """(method, grid, eps) of a space study: eps only varies for the penalty method."""
+    for m in methods:
+        for e in (eps_list if m == "penalty" else [None]):
+            for g in grids:
+                yield m, g, e
+
+
+def space_point(case: str, method: str, grid: int, eps: float | None, R: float, element: str = "auto") -> dict:
+    """One setting: value, time per solve (after the first), setup time, size."""
+    cs = CASES[case]
+    c = Common(grid=grid, radius=R, method=method, element=element, eps=eps if eps is not None else 1e-3)
+    t0 = time.perf_counter()
+    m = build_method(cs.box, c)
+    setup = time.perf_counter() - t0
+    P = cs.particles(R)
+    m.solve(P)
+    t0 = time.perf_counter()
+    s = m.solve(P)
+    row = {"case": case, "method": method, "element": m.fluid.element, "grid": grid,
+           "eps": eps if eps is not None else "", "R_over_dx": R * grid, "value": cs.value(s),
+           "time_per_step_s": time.perf_counter() - t0, "setup_s": setup, "n_dof": m.fluid.n_dof,
+           "residual": float(s.residual)}
+    if case == "single":
+        row["exterior_L2"] = exterior_l2(m, s, R)
+    return row
+
+
+def richardson(grids, values) -> tuple[float, float]:
+    """Extrapolated value and the order used (observed on the three finest, else 2)."""
+    h = 1.0 / np.asarray(grids, dtype=float)
+    v = np.asarray(values, dtype=float)
+    p = 2.0
+    if len(v) >= 3:
+        d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
+        if d1 * d2 > 0 and abs(d2) < abs(d1):
+            p = float(np.log(abs(d1 / d2)) / np.log(h[-3] / h[-2]))
+    r = (h[-2] / h[-1]) ** p
+    return float(v[-1] + (v[-1] - v[-2]) / (r - 1)), p
+
+
+def add_errors(case: str, rows: list[dict], R: float) -> list[dict]:
+    """Reference, relative error and observed order per (method, eps) series, in place."""
+    exact = CASES[case].exact(R)
+    series: dict = {}
+    for r in rows:
+        series.setdefault((r["method"], r["eps"]), []).append(r)
+    for rs in series.values():
+        rs.sort(key=lambda r: r["grid"])
+        if exact is not None:
+            ref, kind = exact, "exact"
+        elif len(rs) >= 2:
+            ref, p = richardson([r["grid"] for r in rs], [r["value"] for r in rs])
+            kind = f"Richardson (order {p:.2f})"
+        else:
+            ref, kind = np.nan, "none (one grid)"
+        for i, r in enumerate(rs):
+            r["reference"], r["reference_kind"] = ref, kind
+            r["rel_error"] = abs(r["value"] - ref) / abs(ref) if ref else np.nan
+            r["order"] = ""
+            if i and r["rel_error"] > 0 and rs[i - 1]["rel_error"] > 0:
+                r["order"] = float(np.log(rs[i - 1]["rel_error"] / r["rel_error"]) / np.log(r["grid"] / rs[i - 1]["grid"]))
+    return rows
+
+
+def time_point(integrator: str, dt: float, t_end: float, grid: int, R: float, method: str = "cutfem") -> dict:
+    """The pair trajectory to ``t_end``: final state and time per step."""
+    from .contact import Contacts
+
+    cs = CASES["pair"]
+    c = Common(grid=grid, radius=R, method=method)
+    m = build_method(cs.box, c)
+    sim = Simulation(cs.box, cs.particles(R), m, dt, project=Contacts(h=m.fluid.smesh.h), integrator=integrator)
+    n = int(round(t_end / dt))
+    t0 = time.perf_counter()
+    for _ in sim.run(n):
+        pass
+    P = sim.particles
+    return {"integrator": integrator, "dt": dt, "steps": n, "t_end": n * dt,
+            "time_per_step_s": (time.perf_counter() - t0) / n,
+            "state": np.concatenate([P.unwrapped(cs.box).ravel(), P.theta])}
+
+
+def add_time_errors(rows: list[dict]) -> list[dict]:
+    """Error of each final state against the finest rk2 (else the finest) run; orders in dt."""
+    ref_rows = [r for r in rows if r["integrator"] == "rk2"] or rows
+    ref = min(ref_rows, key=lambda r: r["dt"])
+    for r in rows:
+        r["error"] = float(np.abs(r["state"] - ref["state"]).max()) if r is not ref else 0.0
+    for integ in {r["integrator"] for r in rows}:
+        rs = sorted((r for r in rows if r["integrator"] == integ and r is not ref), key=lambda r: -r["dt"])
+        for i, r in enumerate(rs):
+            r["order"] = ""
+            if i and r["error"] > 0 and rs[i - 1]["error"] > 0:
+                r["order"] = float(np.log(rs[i - 1]["error"] / r["error"]) / np.log(rs[i - 1]["dt"] / r["dt"]))
+        ref.setdefault("order", "")
+    return rows
+
+
+def write_csv(rows: list[dict], path: Path) -> Path:
+    keys = [k for k in rows[0] if k != "state"]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def figure(rows: list[dict], path: Path, title: str, time_study: bool = False) -> Path:
+    """Log-log error against time per step, one line per method (and eps) or integrator."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    key = (lambda r: r["integrator"]) if time_study else (lambda r: f"{r['method']}" + (f" eps={r['eps']:g}" if r["eps"] != "" else ""))
+    err = "error" if time_study else "rel_error"
+    for name in dict.fromkeys(key(r) for r in rows):
+        rs = [r for r in rows if key(r) == name and np.isfinite(r[err]) and r[err] > 0]
+        if not rs:
+            continue
+        ax.loglog([r["time_per_step_s"] for r in rs], [r[err] for r in rs], "o-", label=name)
+        for r in rs:
+            ax.annotate(f"dt={r['dt']:g}" if time_study else f"{r['grid']}", (r["time_per_step_s"], r[err]),
+                        fontsize=7, xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("wall time per step [s]")
+    ax.set_ylabel("max error of the final state [box units, rad]" if time_study else "relative error")
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+    return path
