@@ -427,6 +427,21 @@ def plot_cmd(
         out.print(str(p), markup=False)
 
 
+@app.command("info")
+def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")]):
+    """Parameters, number of steps, time span, min gap, contacts and eta_eff of a run file."""
+    from .info import info_rows
+    from .io import DamagedFileError, read
+
+    if not file.is_file():
+        raise InputError("FILE", f"{file} does not exist")
+    try:
+        d = read(file)
+    except DamagedFileError as e:
+        raise InputError("FILE", str(e)) from None
+    _print_summary([(k, v.replace("FILE", str(file))) for k, v in info_rows(d)], f"squirm info {file}")
+
+
 @app.command("version")
 def version():
     """Print the version."""
