@@ -405,8 +405,8 @@ def convergence_cmd(
 @app.command("plot")
 def plot_cmd(
     file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],
-    kind: Annotated[str, typer.Option(help="field, trajectories or all.")] = "all",
-    step: Annotated[int, typer.Option(help="Index of the field snapshot (-1: the last).")] = -1,
+    kind: Annotated[str, typer.Option(help="field (velocity snapshot, needs --save-fields), snapshot (particles), trajectories (unwrapped), eta (rheometer eta_app), or all.")] = "all",
+    step: Annotated[int, typer.Option(help="Index of the field snapshot or configuration (-1: the last).")] = -1,
     out_dir: Annotated[Optional[Path], typer.Option("--out", help="Directory for the figures (default: beside FILE).")] = None,
     fmt: Annotated[str, typer.Option("--format", help="png or pdf.")] = "png",
 ):
@@ -425,6 +425,38 @@ def plot_cmd(
         raise InputError("--kind", str(e)) from None
     for p in made:
         out.print(str(p), markup=False)
+
+
+@app.command("animate")
+def animate_cmd(
+    file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],
+    out_path: Annotated[Path, typer.Option("--out", help="movie.mp4 (ffmpeg from imageio-ffmpeg) or movie.gif (Pillow).")] = Path("outputs/movie.mp4"),
+    fps: Annotated[int, typer.Option(help="Frames per second [1/s of movie].")] = 10,
+    every: Annotated[int, typer.Option(help="Use every N-th configuration as a frame.")] = 1,
+    overwrite: Overwrite = False,
+):
+    """A movie of the particles at every configuration (with the field where it was saved)."""
+    from rich.progress import Progress
+
+    from .animate import FORMATS, animate
+    from .io import DamagedFileError
+
+    if not file.is_file():
+        raise InputError("FILE", f"{file} does not exist")
+    if out_path.suffix not in FORMATS:
+        raise InputError("--out", f"must end in {' or '.join(FORMATS)} (got {out_path.name!r})")
+    if not 1 <= fps <= 120:
+        raise InputError("--fps", f"must be in [1, 120] (got {fps})")
+    if every < 1:
+        raise InputError("--every", f"must be >= 1 (got {every})")
+    output_path(out_path, overwrite)
+    with Progress(console=err) as pr:
+        task = pr.add_task("frames", total=None)
+        try:
+            n = animate(file, out_path, fps, every, lambda i, total: pr.update(task, completed=i + 1, total=total))
+        except (DamagedFileError, ValueError) as e:
+            raise InputError("FILE", str(e)) from None
+    out.print(f"{out_path} ({n} frames)", markup=False)
 
 
 @app.command("info")

@@ -173,7 +173,12 @@ class Writer:
             self._start_swmr()
 
     def close(self) -> None:
+        """Close the file, after writing the XDMF side file of its field snapshots (if any)."""
         if self.f.id.valid:
+            from .xdmf import write_xdmf
+
+            self.f.flush()
+            write_xdmf(self.path, self.f)
             self.f.close()
 
     def __enter__(self):

@@ -14,7 +14,7 @@ from matplotlib.patches import Circle  # noqa: E402
 
 from .io import read  # noqa: E402
 
-KINDS = ("field", "trajectories", "all")
+KINDS = ("field", "snapshot", "trajectories", "eta", "all")
 
 
 def _caption(d: dict) -> str:
@@ -86,6 +86,46 @@ def trajectories(d: dict, out: Path, n_max: int = 15, fmt: str = "png") -> Path:
     return _save(fig, out / f"trajectories.{fmt}")
 
 
+def snapshot(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
+    """The particles at configuration ``k`` (default: the last), orientation marks (Figs. 5-6)."""
+    pos = d["position"]
+    x, th = pos["value"][k], d["orientation"]["value"][k]
+    step = int(pos["step"][k])
+    R = float(d["radius"][0]) if len(d["radius"]) else 0.0
+    edges = d["box"]["edges"]
+    fig, ax = plt.subplots(figsize=(5.6, 5.6))
+    _particles(ax, x, th, R, edges)
+    ax.set_xlim(0, edges[0])
+    ax.set_ylim(0, edges[1])
+    _axes_box(ax)
+    frac = len(x) * np.pi * R**2 / (edges[0] * edges[1])
+    ax.set_title(f"{len(x)} particles ({frac:.1%}) at step {step}, t = {pos['time'][k]:.4g}\n{_caption(d)}", fontsize=8)
+    return _save(fig, out / f"snapshot_{step:06d}.{fmt}")
+
+
+def eta_axes(ax, d: dict, label: str = "") -> float:
+    """``eta_app / eta_0`` against time and the ``eta_eff`` line on ``ax``; returns eta_eff."""
+    from .rheology import eta_eff
+
+    o = d["observables"]["eta_app"]
+    mean, err, _ = eta_eff(o["value"])
+    ax.plot(o["time"], o["value"], lw=1)
+    ax.axhline(mean, color="k", lw=1, ls="--")
+    ax.set_xlabel("t [time units]")
+    ax.set_ylabel("eta_app / eta_0")
+    ax.set_title(f"{label}eta_eff = {mean:.4f}" + (f" +/- {err:.1g}" if np.isfinite(err) else ""), fontsize=8)
+    return mean
+
+
+def eta(d: dict, out: Path, fmt: str = "png") -> Path:
+    """Apparent viscosity against time with the effective viscosity (paper Figs. 9-11)."""
+    if "eta_app" not in d["observables"]:
+        raise ValueError("no eta_app in this file (a rheometer run writes it)")
+    fig, ax = plt.subplots(figsize=(5.6, 3.4))
+    eta_axes(ax, d, f"{_caption(d)}\n")
+    return _save(fig, out / f"eta.{fmt}")
+
+
 def plot_file(path: str | Path, kind: str = "all", out: str | Path | None = None, step: int = -1,
               fmt: str = "png") -> list[Path]:
     d = read(path)
@@ -96,6 +136,10 @@ def plot_file(path: str | Path, kind: str = "all", out: str | Path | None = None
         made.append(field(d, out, step, fmt))
     elif kind == "field":
         raise ValueError("no field snapshots in this file (run with --save-fields N)")
+    if kind in ("snapshot", "all"):
+        made.append(snapshot(d, out, step, fmt))
     if kind in ("trajectories", "all"):
         made.append(trajectories(d, out, fmt=fmt))
+    if kind == "eta" or (kind == "all" and "eta_app" in d["observables"]):
+        made.append(eta(d, out, fmt))
     return made

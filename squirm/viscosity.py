@@ -81,8 +81,9 @@ def run_viscosity(common: dict, fractions: list[float], phi: float, shear_rate: 
 def figures(rows: list[dict], out: Path) -> list[Path]:
     """eta_app/eta0 against time, active and passive side by side, with the eta_eff line
     (paper Figs. 9-11), and a few trajectories of the most dilute active run (Fig. 12)."""
-    from . import plot  # noqa: F401  (Agg backend)
     import matplotlib.pyplot as plt
+
+    from .plot import eta_axes  # (Agg backend)
 
     from .io import read
 
@@ -90,13 +91,7 @@ def figures(rows: list[dict], out: Path) -> list[Path]:
     for r in rows:
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), sharey=True)
         for ax, key, name in ((axes[0], "active", "squirmers"), (axes[1], "passive", "passive disks")):
-            d = read(r[f"file_{key}"])
-            o = d["observables"]["eta_app"]
-            ax.plot(o["time"], o["value"], lw=1)
-            ax.axhline(r[f"eta_{key}"], color="k", lw=1, ls="--")
-            ax.set_title(f"{name}, area fraction {r['area_fraction']:.2f}: eta_eff = {r[f'eta_{key}']:.4f}",
-                         fontsize=8)
-            ax.set_xlabel("t [time units]")
+            eta_axes(ax, read(r[f"file_{key}"]), f"{name}, area fraction {r['area_fraction']:.2f}: ")
         axes[0].set_ylabel("eta_app / eta_0")
         p = out / f"eta_{r['fraction']:.3f}.png"
         fig.savefig(p, dpi=130, bbox_inches="tight")
