@@ -276,8 +276,9 @@ def viscosity_cmd(
     grid: Grid = 350, radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
     shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
     seed: Seed = 0,
-    workers: Annotated[Optional[int], typer.Option(help="Parallel runs (default: one per core, at most 2 per fraction).")] = None,
-    out_dir: Annotated[Path, typer.Option("--out", help="Directory for the runs, viscosity.csv and the figures.")] = Path("outputs/viscosity"),
+    workers: Annotated[Optional[int], typer.Option(help="Dask LocalCluster worker processes (default: one per core).")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster.")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", help="Directory for the runs, manifest.csv, viscosity.csv and the figures; a rerun skips finished runs.")] = Path("outputs/viscosity"),
 ):
     """Effective viscosity of active against passive suspensions (paper §6.4, Figs. 9-12)."""
     from .viscosity import common_dict, run_viscosity
@@ -300,11 +301,14 @@ def viscosity_cmd(
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("--out", f"{out_dir} is not a directory")
 
-    def progress(r):
-        err.print(f"done: fraction {r['fraction']:g} {'passive' if r['passive'] else 'active'}: "
-                  f"eta_eff = {r['eta_eff']:.5f} +/- {r['eta_err']:.2g} ({r['wall_s']:.0f} s)", markup=False)
+    def progress(n):
+        err.print(f"runs: done {n['done']}, running {n['running']}, failed {n['failed']}", markup=False)
 
-    rows = run_viscosity(common_dict(c), fr, phi, shear_rate, out_dir, workers, progress)
+    try:
+        rows = run_viscosity(common_dict(c), fr, phi, shear_rate, out_dir, workers, progress, scheduler)
+    except RuntimeError as e:
+        err.print(f"squirm: error: {e}", markup=False, soft_wrap=True)
+        raise typer.Exit(1)
     t = Table(title=f"squirm viscosity --phi {phi:g} -> {out_dir}")
     for col in ("fraction", "N", "eta_eff active", "eta_eff passive", "(active - passive)/passive"):
         t.add_column(col)
@@ -457,6 +461,48 @@ def animate_cmd(
         except (DamagedFileError, ValueError) as e:
             raise InputError("FILE", str(e)) from None
     out.print(f"{out_path} ({n} frames)", markup=False)
+
+
+@app.command("sweep")
+def sweep_cmd(
+    spec: Annotated[Path, typer.Argument(help="TOML sweep spec: scene, seeds, [fixed] options, [sweep] lists or points.")],
+    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786); default: a LocalCluster here.")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="LocalCluster worker processes (default: one per core).")] = None,
+    out_dir: Annotated[Optional[Path], typer.Option("--out", help="Directory for the runs and manifest.csv (default: outputs/<spec name>).")] = None,
+    retry_failed: Annotated[bool, typer.Option("--retry-failed", help="Run the points recorded as failed again.")] = False,
+):
+    """Run every point of a sweep on Dask; a rerun skips what is done and resumes what is not."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .sweep import load_spec, run_sweep
+
+    _, points = load_spec(spec)
+    if workers is not None and not 1 <= workers <= 256:
+        raise InputError("--workers", f"must be in [1, 256] (got {workers})")
+    out_dir = out_dir or Path("outputs") / spec.stem
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError("--out", f"{out_dir} is not a directory")
+    with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
+                  TimeElapsedColumn(), console=err) as pr:
+        task = pr.add_task("points", total=len(points), info="")
+
+        def progress(c):
+            pr.update(task, completed=c["done"] + c["failed"],
+                      info=f"done {c['done']}  running {c['running']}  failed {c['failed']}")
+
+        m = run_sweep(points, out_dir, scheduler, workers, retry_failed, progress)
+    rows = list(m.rows.values())
+    failed = [r for r in rows if r["status"] == "failed"]
+    t = Table(title=f"squirm sweep {spec} -> {m.path}")
+    for col in ("id", "status", "complete_steps", "eta_eff", "wall_s", "error"):
+        t.add_column(col)
+    for r in rows:
+        t.add_row(*(f"{r.get(c):.5g}" if isinstance(r.get(c), float) else str(r.get(c, "")) for c in
+                    ("id", "status", "complete_steps", "eta_eff", "wall_s", "error")))
+    Console(width=max(out.width, 160)).print(t)
+    if failed:
+        err.print(f"{len(failed)} of {len(rows)} points failed (see {m.path}); rerun with --retry-failed", markup=False)
+        raise typer.Exit(1)
 
 
 @app.command("info")

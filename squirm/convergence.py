@@ -9,12 +9,15 @@ symbolic analysis), and its error against
   on ``2R < r < 5R`` (relative L2 at the mesh vertices);
 * ``shear-disk``: a passive disk at the centre of the rheometer (walls at
   ``-/+ 1/2 e_x``, shear rate 1) rotates at ``omega = -gamma_dot / 2`` in the
-  small-R limit; the confinement correction is ``O((R/H)^2)`` (0.25 % at
-  ``R/H = 0.05``), below the errors compared here;
+  small-R limit; the walls slow it: at ``R/H = 0.05`` the converged value is
+  -0.49771 (cut-FEM, grids 50-200 agree to 3e-6), a 0.46 % floor in this column;
 * ``pair`` (upper particle's omega, squirmers at ``(0.5, 0.5 -/+ 1.5 R)``) and
   ``wall`` (omega at ``1.5 R`` from the wall ``y = 0``): no exact value; the
-  reference is the Richardson extrapolation of each method's two finest grids
-  with the order observed on its three finest (2 if not monotone).
+  reference is the Richardson extrapolation of the two finest grids, with the
+  order observed on the three finest (2 if not monotone), of the cut-FEM series
+  when it is in the study (the method whose error against the exact single speed
+  is 4e-5 at R/dx = 10), else of each series itself.  A per-method reference
+  would flatter a method that converges slowly to a wrong value.
 
 Time study (``--dts``): the pair trajectory to ``t_end`` on one mesh with each
 integrator and step; the error of the final state (positions and orientations)
@@ -133,8 +136,16 @@ def add_errors(case: str, rows: list[dict], R: float) -> list[dict]:
         series.setdefault((r["method"], r["eps"]), []).append(r)
     for rs in series.values():
         rs.sort(key=lambda r: r["grid"])
+    common = None
+    if exact is None and len(series.get(("cutfem", ""), [])) >= 2:
+        rs = series[("cutfem", "")]
+        ref, p = richardson([r["grid"] for r in rs], [r["value"] for r in rs])
+        common = ref, f"Richardson of cutfem (order {p:.2f})"
+    for rs in series.values():
         if exact is not None:
             ref, kind = exact, "exact"
+        elif common is not None:
+            ref, kind = common
         elif len(rs) >= 2:
             ref, p = richardson([r["grid"] for r in rs], [r["value"] for r in rs])
             kind = f"Richardson (order {p:.2f})"

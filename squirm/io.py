@@ -127,7 +127,7 @@ class Writer:
         }
         self.crc = _time_series(f, CRC, (), np.int64)
         self.swmr = False
-        if mode != "w":  # appending to a file whose series all exist: crash-safe at once
+        if mode != "w" and self.crc["step"].shape[0]:  # appending after step 0: every series exists
             self._start_swmr()
 
     def _start_swmr(self) -> None:

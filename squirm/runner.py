@@ -8,6 +8,7 @@ apart, output cadence declared once).
 from __future__ import annotations
 
 import signal
+import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -39,8 +40,12 @@ class RunResult:
 
 @contextmanager
 def _graceful():
-    """SIGINT/SIGTERM finish the current step; the loop checks ``flag``."""
+    """SIGINT/SIGTERM finish the current step; the loop checks ``flag``.  Off the main
+    thread (a Dask worker's executor) signals stay with the host process."""
     flag = {"sig": None}
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
 
     def handler(signum, frame):
         flag["sig"] = signum

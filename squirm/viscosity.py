@@ -2,79 +2,62 @@
 
 For each area fraction, two rheometer runs from the same initial configuration
 (same seed): squirmers at the shear parameter ``Phi`` (eq. 24) and passive disks.
-The runs are independent and go in parallel over the machine's cores (one
-process each, one solver thread each).  ``eta_eff`` is the mean of ``eta_app``
-after the first 20 % of the steps, with the standard error of 10 block means;
-the relative difference ``(eta_a - eta_p)/eta_p`` carries both errors.
+The runs are the points of a sweep (``squirm.sweep``: Dask workers, one file per
+run, a manifest, reruns that skip finished runs and resume interrupted ones).
+``eta_eff`` is the mean of ``eta_app`` after the first 20 % of the steps, with
+the standard error of 10 block means; the relative difference
+``(eta_a - eta_p)/eta_p`` carries both errors.
 """
 
 from __future__ import annotations
 
 import csv
-import os
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from .sweep import Point, run_sweep
 
-def _init_worker():
-    for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[k] = "1"
+# Common fields passed to every run, as `squirm run rheometer` options
+OPTIONS = ("grid", "radius", "method", "element", "dt", "t_end", "eps", "mesh", "solver", "contact", "integrator")
 
 
-def _one(job: dict) -> dict:
-    from .io import read
-    from .rheology import eta_eff
-    from .runner import run_scene
-    from .scenes import Common, rheometer
-
-    c = Common(**job["common"])
-    scene = rheometer(c, fraction=job["fraction"], passive=job["passive"], shear_rate=job["shear_rate"],
-                      phi=None if job["passive"] else job["phi"])
-    res = run_scene(scene, Path(job["out"]), quiet=True)
-    d = read(job["out"])
-    eta = d["observables"]["eta_app"]["value"]
-    mean, err, used = eta_eff(eta)
-    st = np.array([r["step_time"] for r in res.records])
-    return {**job, "n": len(scene.particles), "area_fraction": scene.extra["area_fraction"], "eta_eff": mean,
-            "eta_err": err, "samples": used, "wall_s": float(st.sum()), "steps": res.steps}
+def points(common: dict, fractions: list[float], phi: float, shear_rate: float) -> list[Point]:
+    """An active and a passive rheometer run per fraction, same seed (same configuration)."""
+    base = {k.replace("_", "-"): common[k] for k in OPTIONS if common.get(k) is not None}
+    pts = []
+    for f in fractions:
+        for passive in (False, True):
+            opts = {**base, "fraction": f, "shear-rate": shear_rate, "phi": phi, "passive": passive}
+            kind = "passive" if passive else "active"
+            pts.append(Point(f"rheometer_{f:.3f}_{kind}", "rheometer", opts, int(common["seed"])))
+    return pts
 
 
 def run_viscosity(common: dict, fractions: list[float], phi: float, shear_rate: float, out: Path,
-                  workers: int | None = None, progress=None) -> list[dict]:
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = []
-    for f in fractions:
-        for passive in (False, True):
-            kind = "passive" if passive else "active"
-            jobs.append({"common": common, "fraction": f, "passive": passive, "phi": phi, "shear_rate": shear_rate,
-                         "out": str(out / f"rheometer_{f:.3f}_{kind}.h5")})
-    workers = workers or min(len(jobs), os.cpu_count() or 1)
-    results = []
-    with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as ex:
-        for r in ex.map(_one, jobs):
-            results.append(r)
-            if progress:
-                progress(r)
+                  workers: int | None = None, progress=None, scheduler: str | None = None) -> list[dict]:
+    pts = points(common, fractions, phi, shear_rate)
+    m = run_sweep(pts, Path(out), scheduler=scheduler, workers=workers, retry_failed=True, progress=progress)
+    res = {p.id: m.rows[p.id] for p in pts}
+    failed = [r for r in res.values() if r["status"] != "done"]
+    if failed:
+        raise RuntimeError(f"run {failed[0]['id']} failed: {failed[0].get('error', '')}")
     rows = []
     for f in fractions:
-        a = next(r for r in results if r["fraction"] == f and not r["passive"])
-        p = next(r for r in results if r["fraction"] == f and r["passive"])
-        rel = (a["eta_eff"] - p["eta_eff"]) / p["eta_eff"]
-        rel_err = np.hypot(a["eta_err"] / p["eta_eff"], a["eta_eff"] * p["eta_err"] / p["eta_eff"] ** 2)
-        rows.append({"fraction": f, "area_fraction": a["area_fraction"], "n": a["n"],
-                     "eta_active": a["eta_eff"], "eta_active_err": a["eta_err"],
-                     "eta_passive": p["eta_eff"], "eta_passive_err": p["eta_err"],
+        a, p = (res[f"rheometer_{f:.3f}_{k}"] for k in ("active", "passive"))
+        ea, sa, ep, sp = (float(x) for x in (a["eta_eff"], a["eta_err"], p["eta_eff"], p["eta_err"]))
+        rel = (ea - ep) / ep
+        rel_err = np.hypot(sa / ep, ea * sp / ep**2)
+        rows.append({"fraction": f, "area_fraction": float(a["area_fraction"]), "n": int(a["n_particles"]),
+                     "eta_active": ea, "eta_active_err": sa, "eta_passive": ep, "eta_passive_err": sp,
                      "relative_difference": rel, "relative_difference_err": rel_err,
-                     "wall_s_active": a["wall_s"], "wall_s_passive": p["wall_s"],
-                     "file_active": a["out"], "file_passive": p["out"]})
-    with open(out / "viscosity.csv", "w", newline="") as fh:
+                     "wall_s_active": float(a["wall_s"]), "wall_s_passive": float(p["wall_s"]),
+                     "file_active": a["file"], "file_passive": p["file"]})
+    with open(Path(out) / "viscosity.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    figures(rows, out)
+    figures(rows, Path(out))
     return rows
 
 
@@ -105,4 +88,6 @@ def figures(rows: list[dict], out: Path) -> list[Path]:
 
 
 def common_dict(c) -> dict:
+    from dataclasses import asdict
+
     return asdict(c)

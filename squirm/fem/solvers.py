@@ -24,6 +24,15 @@ import scipy.sparse.linalg as spla
 BACKENDS = ("auto", "pardiso", "superlu")
 
 
+def _threads() -> int:
+    """MKL's thread count: MKL_NUM_THREADS, else OMP_NUM_THREADS, else the cores."""
+    for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        v = os.environ.get(k, "")
+        if v.isdigit() and int(v) > 0:
+            return int(v)
+    return max(1, os.cpu_count() or 1)
+
+
 class _Base:
     name = "base"
 
@@ -71,7 +80,7 @@ class PardisoSolver(_Base):
         ps.set_iparm(10, 8)  # pivot perturbation 1e-8
         ps.set_iparm(11, 1)  # scaling
         ps.set_iparm(13, 1)  # weighted matching
-        ps.set_iparm(34, max(1, os.cpu_count() or 1))  # reproducible results (CNR) for this thread count
+        ps.set_iparm(34, _threads())  # reproducible results (CNR) for this thread count
         ps.set_iparm(35, 0)  # one-based (pypardiso adds 1)
         self._ps = ps
         self._analysed = False

@@ -1,0 +1,288 @@
+"""Ensembles on Dask (``squirm sweep SPEC.toml``): independent runs, one HDF5 file each,
+a manifest updated as they finish, reruns that skip what is done.
+
+A spec names a scene, its fixed options, the swept ones and the seeds::
+
+    scene = "rheometer"
+    seeds = [0, 1]                # or a count: seeds = 2  ->  0, 1
+    [fixed]                       # options of `squirm run rheometer`, as in --config files
+    grid = 100
+    t-end = 2.0
+    [sweep]                       # Cartesian product of the lists ...
+    fraction = [0.05, 0.1]
+    passive = [false, true]
+    # ... or an explicit list of points instead:  points = [{fraction = 0.05, passive = true}, ...]
+    # a range:  fraction = {start = 0.05, stop = 0.2, num = 4}
+
+Each point is ``squirm run SCENE`` with those options (the same validation and
+code path as the command line), written to ``OUT/<id>.h5`` where ``<id>`` is
+made of the point's values; a worker that finds the file incomplete (its
+previous worker was killed, or the sweep interrupted) continues it with
+``--resume``.  ``OUT/manifest.csv``: one row per point with its parameters,
+status (``done``, ``failed``, ``pending``), file, summary numbers (steps,
+``eta_eff`` for the rheometer) and wall time, rewritten atomically after every
+finished point.  Without a scheduler address a ``LocalCluster`` of worker
+processes (one per core, one thread each, MKL limited to the cores per worker)
+runs the points; Dask's nanny replaces a killed worker and its point is run
+again (up to ``allowed-failures`` times).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import itertools
+import math
+import os
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .config import SCENES
+from .scenes import InputError
+
+STATUS = ("done", "failed", "pending")
+
+
+@dataclass
+class Point:
+    id: str
+    scene: str
+    options: dict  # option name (as on the command line, without --) -> value
+    seed: int
+
+    def args(self, path: Path) -> list[str]:
+        """The `squirm run` command line of this point."""
+        a = ["run", self.scene, "--quiet", "--seed", str(self.seed), "--out", str(path)]
+        for k, v in self.options.items():
+            if isinstance(v, bool):
+                if v:
+                    a.append(f"--{k}")
+            else:
+                a += [f"--{k}", str(v)]
+        return a
+
+
+def _values(name: str, v) -> list:
+    if isinstance(v, list):
+        return v
+    if isinstance(v, dict) and set(v) == {"start", "stop", "num"}:
+        return [float(x) for x in np.linspace(v["start"], v["stop"], int(v["num"]))]
+    raise InputError("SPEC", f"[sweep] {name}: give a list of values or {{start, stop, num}} (got {v!r})")
+
+
+def _token(v) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v).replace("/", "_").replace(" ", "_")
+
+
+def load_spec(path: Path) -> tuple[str, list[Point]]:
+    """Scene and the points of the sweep in ``path`` (one-line errors for bad specs)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("SPEC", f"{path} does not exist")
+    try:
+        spec = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise InputError("SPEC", f"{path}: not valid TOML ({e})") from None
+    unknown = set(spec) - {"scene", "seeds", "fixed", "sweep", "points"}
+    if unknown:
+        raise InputError("SPEC", f"{path}: unknown key {sorted(unknown)[0]!r} (valid: scene, seeds, fixed, sweep, points)")
+    scene = spec.get("scene")
+    if scene not in SCENES:
+        raise InputError("SPEC", f"{path}: scene must be one of {', '.join(SCENES)} (got {scene!r})")
+    seeds = spec.get("seeds", 1)
+    seeds = list(range(seeds)) if isinstance(seeds, int) else seeds
+    if not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
+        raise InputError("SPEC", f"{path}: seeds must be a count >= 1 or a list of integers >= 0")
+    fixed = spec.get("fixed", {})
+    for bad in ("out", "seed", "quiet", "overwrite", "config"):
+        if bad in fixed:
+            raise InputError("SPEC", f"{path}: [fixed] {bad} is set by the sweep")
+    if "points" in spec and "sweep" in spec:
+        raise InputError("SPEC", f"{path}: give [sweep] or points, not both")
+    if "points" in spec:
+        combos = spec["points"]
+        if not isinstance(combos, list) or not all(isinstance(p, dict) for p in combos):
+            raise InputError("SPEC", f"{path}: points must be a list of tables")
+    else:
+        sw = spec.get("sweep", {})
+        names = list(sw)
+        combos = [dict(zip(names, vals)) for vals in itertools.product(*(_values(n, sw[n]) for n in names))]
+    points = []
+    for combo in combos:
+        for seed in seeds:
+            opts = {k.replace("_", "-"): v for k, v in {**fixed, **combo}.items()}
+            pid = "_".join([scene] + [f"{k}{_token(v)}" for k, v in sorted(combo.items())] + [f"s{seed}"])
+            points.append(Point(pid, scene, opts, seed))
+    if len({p.id for p in points}) != len(points):
+        raise InputError("SPEC", f"{path}: two points have the same values")
+    return scene, points
+
+
+def _planned(par: dict) -> int:
+    if par.get("t_end", "none") != "none":
+        return int(math.ceil(float(par["t_end"]) / float(par["dt"]) - 1e-9))
+    return int(par["steps"])
+
+
+def file_state(path: Path) -> str:
+    """``done`` (every planned step is in the file), ``partial`` or ``missing``."""
+    from .io import DamagedFileError, read
+
+    if not path.exists():
+        return "missing"
+    try:
+        d = read(path)
+    except (DamagedFileError, OSError, KeyError):
+        return "partial"
+    return "done" if d["complete_steps"] >= _planned(d["parameters"]) and not d["damaged"] else "partial"
+
+
+def summary(path: Path) -> dict:
+    """Summary numbers of a finished point's file."""
+    from .io import read
+    from .rheology import eta_eff
+
+    d = read(path)
+    out = {"complete_steps": d["complete_steps"], "wall_s": float(d["observables"]["step_time"]["value"].sum())}
+    if "eta_app" in d["observables"]:
+        mean, err, _ = eta_eff(d["observables"]["eta_app"]["value"])
+        out.update(eta_eff=mean, eta_err=err)
+    par = d["parameters"]
+    for k in ("n_particles", "area_fraction"):
+        if k in par:
+            out[k] = par[k]
+    if "min_gap" in d["observables"]:
+        out["min_gap"] = float(np.min(d["observables"]["min_gap"]["value"]))
+    return out
+
+
+def run_point(point: Point, out_dir: str) -> dict:
+    """One point on a worker: run it, or resume its incomplete file; never raises."""
+    from .cli import main
+
+    path = Path(out_dir) / f"{point.id}.h5"
+    t0 = time.perf_counter()
+    state = file_state(path)
+    err = io.StringIO()
+    if state == "done":
+        rc = 0
+    else:
+        args = ["run", "--resume", str(path), "--quiet"] if state == "partial" and _resumable(path) else \
+            point.args(path) + ["--overwrite"]
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                rc = main(args)
+            except Exception as e:  # a bug, not bad input: recorded, the sweep goes on
+                rc, _ = 1, err.write(f"{type(e).__name__}: {e}")
+    row = {"id": point.id, "file": str(path), "worker_pid": os.getpid(), "elapsed_s": time.perf_counter() - t0}
+    if rc == 0 and file_state(path) == "done":
+        return {**row, "status": "done", "error": "", **summary(path)}
+    lines = [ln for ln in err.getvalue().splitlines() if ln.strip() and "warning" not in ln]
+    return {**row, "status": "failed", "error": (lines[-1] if lines else f"exit code {rc}")[:300]}
+
+
+def _resumable(path: Path) -> bool:
+    from .io import DamagedFileError, read
+
+    try:
+        return "scene" in read(path)["parameters"]
+    except (DamagedFileError, OSError, KeyError):
+        return False
+
+
+class Manifest:
+    """``OUT/manifest.csv``: one row per point, rewritten atomically (temp file + rename)."""
+
+    def __init__(self, out: Path, points: list[Point]):
+        self.path = out / "manifest.csv"
+        self.points = points
+        self.rows = {p.id: {"id": p.id, "status": "pending", "seed": p.seed, **p.options} for p in points}
+        if self.path.exists():
+            with open(self.path, newline="") as f:
+                for r in csv.DictReader(f):
+                    if r.get("id") in self.rows:
+                        self.rows[r["id"]].update({k: v for k, v in r.items() if k not in self.points[0].options})
+
+    def update(self, result: dict) -> None:
+        self.rows[result["id"]].update(result)
+        self.write()
+
+    def write(self) -> None:
+        keys = list(dict.fromkeys(k for r in self.rows.values() for k in r))
+        tmp = self.path.with_name(".manifest.csv.tmp")
+        with open(tmp, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=keys)
+            w.writeheader()
+            w.writerows(self.rows[p.id] for p in self.points)
+        tmp.replace(self.path)
+
+
+def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, workers: int | None = None,
+              retry_failed: bool = False, progress=None, on_start=None) -> Manifest:
+    """Run every point not yet done on Dask; returns the manifest.
+
+    ``progress(counts)`` is called with ``{done, running, failed, pending}`` as points
+    finish; ``on_start(client)`` once the cluster is up (tests use it to kill a worker).
+    """
+    from distributed import Client, LocalCluster, as_completed
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = Manifest(out, points)
+    todo = []
+    for p in points:
+        row = manifest.rows[p.id]
+        if row["status"] == "done" and file_state(out / f"{p.id}.h5") == "done":
+            continue
+        if row["status"] == "failed" and not retry_failed:
+            continue
+        row["status"] = "pending"
+        todo.append(p)
+    manifest.write()
+    if not todo:
+        return manifest
+    cluster = None
+    if scheduler is None:
+        n = workers or max(1, os.cpu_count() or 1)
+        threads = str(max(1, (os.cpu_count() or 1) // n))
+        env = {k: threads for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               env=env, silence_logs=40)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        if on_start:
+            on_start(client)
+        futures = {client.submit(run_point, p, str(out), pure=False, key=f"point-{p.id}"): p for p in todo}
+        counts = {"done": sum(r["status"] == "done" for r in manifest.rows.values()),
+                  "failed": sum(r["status"] == "failed" for r in manifest.rows.values()),
+                  "running": len(todo), "pending": 0}
+        if progress:
+            progress(dict(counts))
+        for fut in as_completed(futures):
+            p = futures[fut]
+            try:
+                res = fut.result()
+            except Exception as e:  # the worker died more than allowed-failures times, or similar
+                res = {"id": p.id, "status": "failed", "error": f"{type(e).__name__}: {e}"[:300],
+                       "file": str(out / f"{p.id}.h5")}
+            manifest.update(res)
+            counts["running"] -= 1
+            counts[res["status"]] += 1
+            if progress:
+                progress(dict(counts))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return manifest

@@ -1,0 +1,117 @@
+"""`squirm sweep` on a real Dask LocalCluster of 2 worker processes."""
+
+import csv
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from squirm.cli import main
+from squirm.io import read
+from squirm.sweep import load_spec, run_sweep
+
+SPEC = """
+scene = "rheometer"
+seeds = 2
+[fixed]
+grid = 30
+radius = 0.08
+steps = {steps}
+[sweep]
+n = [2, 3]
+passive = [false, true]
+"""
+
+
+def _manifest(out):
+    with open(out / "manifest.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture
+def spec(tmp_path):
+    p = tmp_path / "spec.toml"
+    p.write_text(SPEC.format(steps=3))
+    return p
+
+
+def test_two_by_two_sweep_with_two_seeds_completes_and_a_rerun_does_no_work(spec, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--workers", "2", "--out", str(out)]) == 0
+    rows = _manifest(out)
+    assert len(rows) == 8 and len({r["id"] for r in rows}) == 8
+    assert {(r["n"], r["passive"], r["seed"]) for r in rows} == {(n, p, s) for n in ("2", "3")
+                                                               for p in ("False", "True") for s in ("0", "1")}
+    for r in rows:
+        assert r["status"] == "done" and r["complete_steps"] == "3"
+        d = read(r["file"])
+        assert d["parameters"]["n"] == int(r["n"]) and d["parameters"]["passive"] == (r["passive"] == "True")
+        assert d["parameters"]["seed"] == int(r["seed"]) and float(r["eta_eff"]) > 1
+    mtimes = {p: p.stat().st_mtime_ns for p in out.glob("*.h5")}
+
+    import distributed
+
+    def no_cluster(*a, **k):
+        raise AssertionError("a rerun of a complete sweep started a cluster")
+
+    monkeypatch.setattr(distributed, "LocalCluster", no_cluster)
+    assert main(["sweep", str(spec), "--workers", "2", "--out", str(out)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*.h5")} == mtimes
+
+
+def test_a_killed_worker_is_replaced_and_every_point_is_there_once(tmp_path):
+    p = tmp_path / "spec.toml"
+    p.write_text(SPEC.format(steps=8))
+    _, points = load_spec(p)
+    out = tmp_path / "out"
+    killed = {}
+
+    def killer(client):
+        def run():
+            t0 = time.time()
+            while time.time() - t0 < 120:  # wait until a point is half done, then kill its worker
+                for f in out.glob("*.h5"):
+                    try:
+                        if read(f)["complete_steps"] >= 2:
+                            pids = client.run(os.getpid)
+                            pid = next(iter(pids.values()))
+                            os.kill(pid, signal.SIGKILL)
+                            killed["pid"] = pid
+                            return
+                    except OSError:
+                        pass
+                time.sleep(0.05)
+
+        threading.Thread(target=run, daemon=True).start()
+
+    m = run_sweep(points, out, workers=2, on_start=killer)
+    assert "pid" in killed
+    rows = _manifest(out)
+    assert len(rows) == 8 and len({r["id"] for r in rows}) == 8
+    assert all(r["status"] == "done" and r["complete_steps"] == "8" for r in rows), rows
+    assert killed["pid"] not in {int(r["worker_pid"]) for r in rows}  # its points were run by the replacement
+    assert m.rows.keys() == {pt.id for pt in points}
+
+
+def test_a_failing_point_is_recorded_while_the_others_complete(tmp_path, capsys):
+    p = tmp_path / "spec.toml"
+    p.write_text('scene = "suspension"\nseeds = 1\npoints = [{n = 2}, {n = 3000}]\n'
+                 '[fixed]\ngrid = 30\nradius = 0.08\nsteps = 2\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(p), "--workers", "2", "--out", str(out)]) == 1
+    rows = {r["n"]: r for r in _manifest(out)}
+    assert rows["2"]["status"] == "done"
+    assert rows["3000"]["status"] == "failed" and "--n" in rows["3000"]["error"]
+    assert "--retry-failed" in capsys.readouterr().err
+
+
+def test_bad_specs_are_one_line_errors(tmp_path, capsys):
+    for text, what in (('scene = "nope"', "scene"), ('scene = "pair"\nseedz = 2', "seedz"),
+                       ('scene = "pair"\n[fixed]\nout = "x"', "out"), ('scene = "pair"\n[sweep]\ndistance = 3', "distance")):
+        p = tmp_path / "s.toml"
+        p.write_text(text)
+        assert main(["sweep", str(p)]) == 2
+        e = capsys.readouterr().err.strip()
+        assert len(e.splitlines()) == 1 and what in e
