@@ -18,15 +18,20 @@ from .scenes import InputError
 SCENES = ("single", "pair", "wall", "suspension", "rheometer")
 
 
-def load(path: Path) -> dict:
-    """The table of ``path``; one-line errors for a missing or malformed file."""
+def read_toml(path: Path, option: str) -> dict:
+    """The TOML table in ``path``; a missing or malformed file is an ``InputError`` of ``option``."""
     path = Path(path)
     if not path.is_file():
-        raise InputError("--config", f"{path} does not exist")
+        raise InputError(option, f"{path} does not exist")
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise InputError("--config", f"{path}: not valid TOML ({e})") from None
+        raise InputError(option, f"{path}: not valid TOML ({e})") from None
+
+
+def load(path: Path) -> dict:
+    """The table of a --config file; one-line errors for a missing or malformed file."""
+    data = read_toml(path, "--config")
     nested = [k for k, v in data.items() if isinstance(v, dict)]
     if nested:
         raise InputError("--config", f"{path}: tables are not options ([{nested[0]}]); write key = value lines")

@@ -36,13 +36,12 @@ import itertools
 import math
 import os
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .config import SCENES
+from .config import SCENES, read_toml
 from .scenes import InputError
 
 STATUS = ("done", "failed", "pending")
@@ -85,13 +84,7 @@ def _token(v) -> str:
 
 def load_spec(path: Path) -> tuple[str, list[Point]]:
     """Scene and the points of the sweep in ``path`` (one-line errors for bad specs)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("SPEC", f"{path} does not exist")
-    try:
-        spec = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise InputError("SPEC", f"{path}: not valid TOML ({e})") from None
+    spec = read_toml(path, "SPEC")
     unknown = set(spec) - {"scene", "seeds", "fixed", "sweep", "points"}
     if unknown:
         raise InputError("SPEC", f"{path}: unknown key {sorted(unknown)[0]!r} (valid: scene, seeds, fixed, sweep, points)")
