@@ -43,47 +43,45 @@ def _axes_box(ax):
     ax.set_ylabel("y [box units]")
 
 
-def field(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
-    """Speed colour map and velocity arrows at saved field snapshot ``k`` (paper Fig. 2)."""
-    if "velocity" not in d["fields"]:
-        raise ValueError("no field snapshots in this file (run with --save-fields N)")
-    fv = d["fields"]["velocity"]
-    u = fv["value"][k]
-    step = int(fv["step"][k])
-    m = d["mesh"]
-    nodes, tris = m["nodes"], m["triangles"]
-    tri = mtri.Triangulation(nodes[:, 0], nodes[:, 1], tris)
+def _field_panel(ax, fig, d, tri, u, x, th, title):
     speed = np.hypot(u[:, 0], u[:, 1])
-    fig, ax = plt.subplots(figsize=(6.4, 5.6))
     tc = ax.tripcolor(tri, speed, shading="gouraud", cmap="viridis")
-    fig.colorbar(tc, ax=ax, label="|u| [velocity units]")
+    fig.colorbar(tc, ax=ax, label="|u| [velocity units]", shrink=0.8)
     Lx, Ly = d["box"]["edges"]
     gx, gy = np.meshgrid(np.linspace(0, Lx, 32)[1:-1], np.linspace(0, Ly, 32)[1:-1])
     ux = mtri.LinearTriInterpolator(tri, u[:, 0])(gx, gy)
     uy = mtri.LinearTriInterpolator(tri, u[:, 1])(gx, gy)
     nrm = np.hypot(ux, uy) + 1e-300
     ax.quiver(gx, gy, ux / nrm, uy / nrm, color="w", width=0.003, scale=40)  # directions; |u| in colour
+    _particles(ax, x, th, float(d["radius"][0]) if len(d["radius"]) else 0.0, d["box"]["edges"])
+    ax.set_xlim(0, Lx)
+    ax.set_ylim(0, Ly)
+    _axes_box(ax)
+    ax.set_title(title, fontsize=8)
+
+
+def field(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
+    """Speed colour map and velocity directions at saved field snapshot ``k`` (paper Figs.
+    2-4); with one particle also in its frame (``u - v``, paper Fig. 2 bottom)."""
+    if "velocity" not in d["fields"]:
+        raise ValueError("no field snapshots in this file (run with --save-fields N)")
+    fv = d["fields"]["velocity"]
+    u = fv["value"][k]
+    step = int(fv["step"][k])
+    m = d["mesh"]
+    tri = mtri.Triangulation(m["nodes"][:, 0], m["nodes"][:, 1], m["triangles"])
     pos = d["position"]
     i = int(np.searchsorted(pos["step"], step))
-    _particles(ax, pos["value"][i], d["orientation"]["value"][i], float(d["radius"][0]), d["box"]["edges"])
-    ax.set_xlim(0, d["box"]["edges"][0])
-    ax.set_ylim(0, d["box"]["edges"][1])
-    _axes_box(ax)
-    ax.set_title(f"velocity at step {step}, t = {fv['time'][k]:.4g}\n{_caption(d)}", fontsize=8)
+    x, th = pos["value"][i], d["orientation"]["value"][i]
+    one = x.shape[0] == 1 and i < len(d["velocity"]["value"])
+    fig, axes = plt.subplots(1, 2 if one else 1, figsize=(12, 5.2) if one else (6.4, 5.6), squeeze=False)
+    _field_panel(axes[0, 0], fig, d, tri, u, x, th, f"lab frame, step {step}, t = {fv['time'][k]:.4g}")
+    if one:
+        v = d["velocity"]["value"][i][0]
+        _field_panel(axes[0, 1], fig, d, tri, u - v, x, th,
+                     f"frame of the squirmer (u - v, v = ({v[0]:.4g}, {v[1]:.4g}))")
+    fig.suptitle(_caption(d), fontsize=8)
     return _save(fig, out / f"field_{step:06d}.{fmt}")
-
-
-def trajectories(d: dict, out: Path, n_max: int = 15, fmt: str = "png") -> Path:
-    """Unwrapped centre trajectories of up to ``n_max`` particles (paper Figs. 7, 12)."""
-    pos, img = d["position"]["value"], d["image"]["value"]
-    X = pos + img * d["box"]["edges"]
-    fig, ax = plt.subplots(figsize=(5.6, 5.6))
-    for i in range(min(n_max, X.shape[1])):
-        ax.plot(X[:, i, 0], X[:, i, 1], "-", lw=1)
-        ax.plot(X[0, i, 0], X[0, i, 1], "o", ms=3, color="k")
-    _axes_box(ax)
-    ax.set_title(f"trajectories, t in [0, {d['position']['time'][-1]:.4g}]\n{_caption(d)}", fontsize=8)
-    return _save(fig, out / f"trajectories.{fmt}")
 
 
 def snapshot(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
