@@ -84,6 +84,19 @@ def field(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
     return _save(fig, out / f"field_{step:06d}.{fmt}")
 
 
+def trajectories(d: dict, out: Path, n_max: int = 15, fmt: str = "png") -> Path:
+    """Unwrapped centre trajectories of up to ``n_max`` particles (paper Figs. 7, 12)."""
+    pos, img = d["position"]["value"], d["image"]["value"]
+    X = pos + img * d["box"]["edges"]
+    fig, ax = plt.subplots(figsize=(5.6, 5.6))
+    for i in range(min(n_max, X.shape[1])):
+        ax.plot(X[:, i, 0], X[:, i, 1], "-", lw=1)
+        ax.plot(X[0, i, 0], X[0, i, 1], "o", ms=3, color="k")
+    _axes_box(ax)
+    ax.set_title(f"trajectories, t in [0, {d['position']['time'][-1]:.4g}]\n{_caption(d)}", fontsize=8)
+    return _save(fig, out / f"trajectories.{fmt}")
+
+
 def snapshot(d: dict, out: Path, k: int = -1, fmt: str = "png") -> Path:
     """The particles at configuration ``k`` (default: the last), orientation marks (Figs. 5-6)."""
     pos = d["position"]
