@@ -127,3 +127,13 @@ def test_interactions_within_goal_of_the_extrapolated_value(case, tol):
         assert w100 > 0  # turns away from the wall below
     if case[0] == "shear":
         assert abs(w100 + 0.5) < 0.01  # -gamma_dot/2 up to finite-size corrections
+
+
+def test_moment_assembly_of_cut_elements_equals_the_pointwise_one():
+    """P2: the element moments reproduce the per-point products of the cut elements."""
+    m = cutfem(60)
+    P = Particles([[0.31, 0.52], [0.7, 0.33]], [0.1, 2.0], 1.0, 0.07)
+    disks, _, _, cut = m._cut_geometry(P)
+    fast = m._fluid_part_of_cut_elements(disks, cut)
+    slow = m._fluid_part_of_cut_elements(disks, cut, pointwise=True)
+    assert np.abs(fast - slow).max() <= 1e-12 * np.abs(slow).max()

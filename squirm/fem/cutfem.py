@@ -108,27 +108,46 @@ class CutFEMMethod:
         return disks, arcs, inside, cut
 
     # -- assembly ----------------------------------------------------------
-    def _fluid_part_of_cut_elements(self, disks, cut):
-        """Local fluid matrices of cut elements over ``T ∩ Omega_f`` = ``int_T - int_{T∩B_h}``."""
+    def _fluid_part_of_cut_elements(self, disks, cut, pointwise: bool = False):
+        """Local fluid matrices of cut elements over ``T ∩ Omega_f`` = ``int_T - int_{T∩B_h}``.
+
+        ``int_{T∩B_h} 2 mu D(phi_k):D(phi_l)`` and ``int_{T∩B_h} psi_a div phi_k`` from the
+        quadrature points of ``T ∩ B_h``.  For P2 the strain and divergence of every basis
+        function are linear in the barycentric coordinates, ``D(lam) = sum_a lam_a D(e_a)``,
+        so both integrals need only the element moments ``M_ab = sum_q w_q lam_a lam_b``:
+        ``A_kl = 2 mu sum_ab M_ab D_k(e_a):D_l(e_b)``, ``B_ak = sum_b M_ab div_k(e_b)`` (exact,
+        and 5-10x cheaper than the per-point products; ``pointwise=True`` forces the latter,
+        which the mini element's quadratic bubble gradients always need).
+        """
         F = self.fluid
         mu = F.mu
         et = F.smesh.etype[cut]
         K = F.K_loc[et].copy()
         elem = np.concatenate([q.elem for q in disks]) if disks else np.zeros(0, dtype=np.int64)
-        if elem.size:
-            lam = np.concatenate([q.lam for q in disks])
-            w = np.concatenate([q.w for q in disks])
-            sel = np.isin(elem, cut)
-            elem, lam, w = elem[sel], lam[sel], w[sel]
-            order = np.argsort(elem, kind="stable")
-            elem, lam, w = elem[order], lam[order], w[order]
+        if not elem.size:
+            return K
+        lam = np.concatenate([q.lam for q in disks])
+        w = np.concatenate([q.w for q in disks])
+        sel = np.isin(elem, cut)
+        elem, lam, w = elem[sel], lam[sel], w[sel]
+        order = np.argsort(elem, kind="stable")
+        elem, lam, w = elem[order], lam[order], w[order]
+        start = np.concatenate([[0], np.nonzero(np.diff(elem))[0] + 1])  # the points of each element
+        el = elem[start]
+        if self.p2 and not pointwise:
+            M = np.add.reduceat(np.einsum("qa,qb->qab", w[:, None] * lam, lam), start, axis=0)  # (ne, 3, 3)
+            ne = len(el)
+            _, Dv, divv = self.basis_at(np.tile(np.eye(3), (ne, 1)), np.repeat(F.G[el], 3, axis=0))
+            Dv = Dv.reshape(ne, 3, *Dv.shape[1:])  # (ne, vertex, dof, 3)
+            divv = divv.reshape(ne, 3, -1)
+            A = 2 * mu * np.einsum("eab,eaki,ebli->ekl", M, Dv, Dv, optimize=True)
+            B = np.einsum("eab,ebk->eak", M, divv)
+        else:
             _, D, div = self.basis_at(lam, F.G[elem])
             wD = D * w[:, None, None]
-            # sum the points of each element before forming its local saddle matrix
-            start = np.concatenate([[0], np.nonzero(np.diff(elem))[0] + 1])
             A = 2 * mu * np.add.reduceat(np.einsum("qki,qli->qkl", wD, D), start, axis=0)
             B = np.add.reduceat(np.einsum("q,qa,qk->qak", w, lam, div), start, axis=0)
-            K[np.searchsorted(cut, elem[start])] -= local_saddle(A, B)
+        K[np.searchsorted(cut, el)] -= local_saddle(A, B)
         return K
 
     def _nitsche(self, particles: Particles, arcs, n_fluid: int):
@@ -160,8 +179,9 @@ class CutFEMMethod:
             T[:, kv + 5, 0] = a.r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
             T[:, kv + 5, 1] = -a.r[:, 0]
             w = a.w
-            M = -np.einsum("qki,qli->qkl", S, T) - np.einsum("qki,qli->qkl", T, S) + (gN * mu / h) * np.einsum(
-                "qki,qli->qkl", T, T)
+            Tt = T.transpose(0, 2, 1)
+            ST = S @ Tt  # batched matmul (BLAS), several times faster than the equivalent einsum
+            M = (gN * mu / h) * (T @ Tt) - ST - ST.transpose(0, 2, 1)
             M *= w[:, None, None]
             # the slip at the radial projection, made tangential to the discrete interface
             # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)

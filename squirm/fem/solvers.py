@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -75,7 +76,7 @@ class PardisoSolver(_Base):
         self.u_indices = indices[up].astype(np.int32)
         ps = PyPardisoSolver(mtype=-2)
         ps.set_iparm(1, 1)  # user parameters
-        ps.set_iparm(2, 2)  # nested dissection (METIS)
+        ps.set_iparm(2, 3)  # nested dissection (METIS, OpenMP-parallel: 1.3x faster analysis, benchmarks/cut_assembly.py)
         ps.set_iparm(8, 2)  # iterative refinement steps
         ps.set_iparm(10, 8)  # pivot perturbation 1e-8
         ps.set_iparm(11, 1)  # scaling
@@ -112,6 +113,7 @@ class PardisoSolver(_Base):
             pass
 
 
+@functools.lru_cache(maxsize=1)
 def pardiso_available() -> bool:
     try:
         from pypardiso.pardiso_wrapper import PyPardisoSolver
