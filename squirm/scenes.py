@@ -125,6 +125,9 @@ def check_common(c: Common, particles: bool = True) -> None:
         raise InputError("--eps", f"must be in [{lo:g}, {hi:g}] (got {c.eps:g})")
     if not c.dt > 0:
         raise InputError("--dt", f"must be > 0 (got {c.dt:g})")
+    if abs(c.alpha) / 2 * c.dt > 0.5:
+        raise InputError("--dt", f"a free swimmer would move alpha/2 * dt = {abs(c.alpha) / 2 * c.dt:.3g} box units "
+                         "in one step (more than half the box): lower --dt or --alpha")
     if c.t_end is not None:
         _finite("--t-end", c.t_end)
         if not c.t_end > 0:

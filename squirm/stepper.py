@@ -78,7 +78,7 @@ def speed_bound(box: Box, particles: Particles, factor: float = 100.0) -> float:
     """Sane bound on a particle speed: ``factor`` times the free swimming speed plus the
     wall speed (DESIGN: alpha/2 in an unbounded fluid); for passive particles between
     still walls, ``factor`` times the unit velocity scale."""
-    alpha = float(np.max(particles.alpha)) if len(particles) else 0.0
+    alpha = float(np.max(np.abs(particles.alpha))) if len(particles) else 0.0
     ref = 0.5 * alpha + max(abs(s) for s in box.wall_speed)
     return factor * (ref if ref > 0 else 1.0)
 

@@ -105,7 +105,9 @@ def test_config_file_values(tmp_path_factory, inv, extra):
     lines = [f'scene = "{scene}"', f'out = "{path}"', "quiet = true"]
     lines += [f"{k} = {_toml(v)}" for k, v in opts.items() if v is not None]
     if extra and extra.replace("_", "-") not in opts:
-        lines.append(f"{extra} = 1")
+        dt = opts.get("dt", 0.005)
+        ok = isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0
+        lines.append(f"{extra} = {2 * dt if ok else 1}")  # a valid t_end: two steps, so an accepted run stays short
     cfg = d / "c.toml"
     cfg.write_text("\n".join(lines) + "\n")
     rc, err = _run(["run", "--config", str(cfg)])

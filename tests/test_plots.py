@@ -20,9 +20,10 @@ def runs(tmp_path_factory):
         assert main(["run", "pair", "--grid", "40", "--radius", "0.08", "--steps", "3", "--alpha", "2",
                      "--save-fields", "1", "--quiet", "--out", str(files[name])]
                     + (["--distance", "2.8"] if theta else [])) == 0
-    files["rheo"] = d / "rheo.h5"
-    assert main(["run", "rheometer", "--n", "3", "--grid", "40", "--radius", "0.08", "--steps", "3", "--quiet",
-                 "--out", str(files["rheo"])]) == 0
+    for name, n in (("rheo", "3"), ("rheo2", "5")):
+        files[name] = d / f"{name}.h5"
+        assert main(["run", "rheometer", "--n", n, "--grid", "40", "--radius", "0.08", "--steps", "3", "--quiet",
+                     "--out", str(files[name])]) == 0
     return d, files
 
 
@@ -49,8 +50,13 @@ def test_each_kind_is_a_nonempty_image_that_depends_on_the_run(runs, kind, capsy
 
 def test_eta_plot_of_a_rheometer_run(runs, capsys):
     d, files = runs
-    assert main(["plot", str(files["rheo"]), "--kind", "eta", "--out", str(d / "eta")]) == 0
-    assert (d / "eta" / "eta.png").stat().st_size > 10_000
+    imgs = []
+    for name in ("rheo", "rheo2"):
+        assert main(["plot", str(files[name]), "--kind", "eta", "--out", str(d / f"eta_{name}")]) == 0
+        px = _pixels(d / f"eta_{name}" / "eta.png")
+        assert px[..., :3].std() > 0.05
+        imgs.append(px)
+    assert imgs[0].shape != imgs[1].shape or np.abs(imgs[0] - imgs[1]).mean() > 1e-3
     assert main(["plot", str(files["a"]), "--kind", "eta"]) == 2  # no eta_app: one-line error
     assert "eta_app" in capsys.readouterr().err
 
