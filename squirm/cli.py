@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
 import signal
 import sys
 import warnings
@@ -283,10 +284,7 @@ def viscosity_cmd(
     """Effective viscosity of active against passive suspensions (paper §6.4, Figs. 9-12)."""
     from .viscosity import common_dict, run_viscosity
 
-    try:
-        fr = [float(x) for x in fractions.split(",")]
-    except ValueError:
-        raise InputError("--fractions", f"expected numbers separated by commas (got {fractions!r})") from None
+    fr = _floats(fractions, "--fractions")
     bad = [f for f in fr if not 0 < f <= 0.5]
     if bad:
         raise InputError("--fractions", f"each must be in (0, 0.5] (got {bad[0]:g})")
@@ -319,12 +317,13 @@ def viscosity_cmd(
     out.print(t)
 
 
-def _floats(text: str, option: str, positive: bool = True) -> list[float]:
+def _floats(text: str, option: str) -> list[float]:
+    """Comma-separated finite positive numbers, or a one-line error naming ``option``."""
     try:
         vals = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise InputError(option, f"expected numbers separated by commas (got {text!r})") from None
-    if not vals or any(not (v > 0 if positive else True) or v != v or v in (float("inf"),) for v in vals):
+    if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
         raise InputError(option, f"expected finite positive numbers separated by commas (got {text!r})")
     return vals
 

@@ -249,16 +249,22 @@ def read(path: str | Path) -> dict:
             raise DamagedFileError(f"{path}: damaged beyond its complete steps ({e})") from None
 
 
+def box_of(d: dict):
+    """The ``Box`` of a run read by ``read``."""
+    from .geometry import Box
+
+    b = d["box"]
+    return Box(float(b["edges"][0]), float(b["edges"][1]), tuple(s == "periodic" for s in b["boundary"]),
+               tuple(b["wall_speed"]))
+
+
 def _final_is_valid(out: dict, K: int) -> bool:
     """The configuration after the last step (not covered by a CRC) must be the one the
     stepper computes from step ``K - 1``: ``wrap(x + dt v)``, bit for bit."""
-    from .geometry import Box
-
     x, img = out["position"]["value"], out["image"]["value"]
     if len(x) != K + 1 or K == 0:
         return len(x) <= K + 1  # nothing to check beyond the complete steps
-    b = out["box"]
-    box = Box(float(b["edges"][0]), float(b["edges"][1]), tuple(s == "periodic" for s in b["boundary"]))
+    box = box_of(out)
     dt = float(out["parameters"]["dt"])
     xn, di = box.wrap(x[K - 1] + dt * out["velocity"]["value"][K - 1])
     th = out["orientation"]["value"][K - 1] + dt * out["angular_velocity"]["value"][K - 1]

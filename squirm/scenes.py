@@ -336,9 +336,9 @@ def scene_from_file(d: dict, t_end: float | None = None, steps: int | None = Non
     elif steps is not None:
         c.t_end, c.steps = None, int(steps)
     check_common(c, particles=False)
-    b = d["box"]
-    box = Box(float(b["edges"][0]), float(b["edges"][1]), tuple(s == "periodic" for s in b["boundary"]),
-              tuple(b["wall_speed"]))
+    from .io import box_of
+
+    box = box_of(d)
     x0, theta0 = d.get("initial") or (d["position"]["value"][0], d["orientation"]["value"][0])
     P = Particles(x0, theta0, d["alpha"], c.radius)
     for k in ("scene", "h", "dx", "n_dof", "solver_backend", "element_used", "mu", "n_particles", "code_version"):
