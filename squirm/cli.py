@@ -52,6 +52,9 @@ SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity a
 
 
 IntegratorOpt = Annotated[str, typer.Option("--integrator", help="Time integrator: euler (paper eq. 21), ab2 (Adams-Bashforth 2, one solve per step) or rk2 (midpoint, two solves per step).")]
+FractionOpt = Annotated[Optional[float], typer.Option(help="Area fraction N pi R^2 / |box| instead of --n.")]
+InitOpt = Annotated[Optional[Path], typer.Option(help="CSV file, one particle per line: x,y,theta [box units, radians].")]
+PassiveOpt = Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")]
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of options (keys as the option names, e.g. t-end = 8.0); the command line wins over it.")]
 ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
 
@@ -239,9 +242,9 @@ def run_suspension(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
     n: Annotated[Optional[int], typer.Option("--n", help="Number of squirmers (paper: 100 dilute, 300 dense).")] = None,
-    fraction: Annotated[Optional[float], typer.Option(help="Area fraction N pi R^2 / |box| instead of --n.")] = None,
-    init: Annotated[Optional[Path], typer.Option(help="CSV file, one particle per line: x,y,theta [box units, radians].")] = None,
-    passive: Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")] = False,
+    fraction: FractionOpt = None,
+    init: InitOpt = None,
+    passive: PassiveOpt = False,
 ):
     """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7); paper defaults grid 350, R 0.015."""
     from .runner import suspension_summary
@@ -254,9 +257,9 @@ def run_rheometer(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
     n: Annotated[Optional[int], typer.Option("--n", help="Number of particles (0: the empty channel; paper: 150, 300, 450).")] = None,
-    fraction: Annotated[Optional[float], typer.Option(help="Area fraction N pi R^2 / |box| instead of --n.")] = None,
-    init: Annotated[Optional[Path], typer.Option(help="CSV file, one particle per line: x,y,theta [box units, radians].")] = None,
-    passive: Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")] = False,
+    fraction: FractionOpt = None,
+    init: InitOpt = None,
+    passive: PassiveOpt = False,
     wall_speed: Annotated[Optional[float], typer.Option("--wall-speed", help="Wall speed S [velocity]: y = 0 at -S e_x, y = 1 at +S e_x (default 0.5).")] = None,
     shear_rate: Annotated[Optional[float], typer.Option("--shear-rate", help="Shear rate gamma_dot = 2 S / H [1/time] instead of --wall-speed.")] = None,
     phi: Annotated[Optional[float], typer.Option("--phi", help="Shear parameter Phi = 2 gamma_dot R / alpha (paper eq. 24); sets alpha.")] = None,
