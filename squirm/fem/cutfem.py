@@ -29,6 +29,7 @@ gauge pins then do not perturb the flow).
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -44,6 +45,21 @@ from .penalty import FlowSolution
 from .solvers import make_solver
 
 P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
+
+
+@dataclass
+class CutMoments:
+    """Quadrature points of ``T ∩ B_h`` in the cut elements, sorted by element (``start``:
+    the first point of each element ``el``), the moments ``M`` (len(el), 3, 3) and the
+    ids of the active (not inside) elements."""
+
+    elem: np.ndarray
+    lam: np.ndarray
+    w: np.ndarray
+    start: np.ndarray
+    el: np.ndarray
+    M: np.ndarray
+    active: np.ndarray | None = None
 
 
 class CutFEMMethod:
@@ -108,7 +124,25 @@ class CutFEMMethod:
         return disks, arcs, inside, cut
 
     # -- assembly ----------------------------------------------------------
-    def _fluid_part_of_cut_elements(self, disks, cut, pointwise: bool = False):
+    def _cut_moments(self, disks, cut) -> "CutMoments":
+        """The disks' quadrature points in cut elements, grouped by element, and the
+        moments ``M_ab = int_{T∩B_h} lam_a lam_b`` of each cut element that has points."""
+        elem = np.concatenate([q.elem for q in disks]) if disks else np.zeros(0, dtype=np.int64)
+        lam = np.concatenate([q.lam for q in disks]) if disks else np.zeros((0, 3))
+        w = np.concatenate([q.w for q in disks]) if disks else np.zeros(0)
+        is_cut = np.zeros(self.fluid.smesh.n_elements, dtype=bool)
+        is_cut[cut] = True
+        sel = is_cut[elem]
+        elem, lam, w = elem[sel], lam[sel], w[sel]
+        order = np.argsort(elem, kind="stable")
+        elem, lam, w = elem[order], lam[order], w[order]
+        if not elem.size:
+            return CutMoments(elem, lam, w, np.zeros(0, dtype=np.int64), elem, np.zeros((0, 3, 3)))
+        start = np.concatenate([[0], np.nonzero(np.diff(elem))[0] + 1])  # the points of each element
+        M = np.add.reduceat(np.einsum("qa,qb->qab", w[:, None] * lam, lam), start, axis=0)  # (ne, 3, 3)
+        return CutMoments(elem, lam, w, start, elem[start], M)
+
+    def _fluid_part_of_cut_elements(self, disks, cut, pointwise: bool = False, moments=None):
         """Local fluid matrices of cut elements over ``T ∩ Omega_f`` = ``int_T - int_{T∩B_h}``.
 
         ``int_{T∩B_h} 2 mu D(phi_k):D(phi_l)`` and ``int_{T∩B_h} psi_a div phi_k`` from the
@@ -123,19 +157,11 @@ class CutFEMMethod:
         mu = F.mu
         et = F.smesh.etype[cut]
         K = F.K_loc[et].copy()
-        elem = np.concatenate([q.elem for q in disks]) if disks else np.zeros(0, dtype=np.int64)
-        if not elem.size:
+        cm = self._cut_moments(disks, cut) if moments is None else moments
+        if not cm.elem.size:
             return K
-        lam = np.concatenate([q.lam for q in disks])
-        w = np.concatenate([q.w for q in disks])
-        sel = np.isin(elem, cut)
-        elem, lam, w = elem[sel], lam[sel], w[sel]
-        order = np.argsort(elem, kind="stable")
-        elem, lam, w = elem[order], lam[order], w[order]
-        start = np.concatenate([[0], np.nonzero(np.diff(elem))[0] + 1])  # the points of each element
-        el = elem[start]
+        elem, lam, w, start, el, M = cm.elem, cm.lam, cm.w, cm.start, cm.el, cm.M
         if self.p2 and not pointwise:
-            M = np.add.reduceat(np.einsum("qa,qb->qab", w[:, None] * lam, lam), start, axis=0)  # (ne, 3, 3)
             ne = len(el)
             _, Dv, divv = self.basis_at(np.tile(np.eye(3), (ne, 1)), np.repeat(F.G[el], 3, axis=0))
             Dv = Dv.reshape(ne, 3, *Dv.shape[1:])  # (ne, vertex, dof, 3)
@@ -150,124 +176,125 @@ class CutFEMMethod:
         K[np.searchsorted(cut, el)] -= local_saddle(A, B)
         return K
 
-    def _nitsche(self, particles: Particles, arcs, n_fluid: int):
-        """COO triplets of the interface terms and their load."""
+    def _nitsche(self, particles: Particles, arcs):
+        """Interface terms as local matrices, one per (cut element, particle).
+
+        Local DOFs ``[velocity (12 P2 or 6 P1), pressure (3), V_i (3)]``; returns the
+        elements ``el``, their particles ``owner``, the matrices ``M`` (k, nl, nl) and
+        the loads ``f`` (k, nl) of the module docstring's interface terms.
+        """
+        F = self.fluid
+        kv = len(self.vel_loc)
+        nl = kv + 6
+        sizes = [len(a.w) for a in arcs]
+        if not sum(sizes):
+            z = np.zeros(0, dtype=np.int64)
+            return z, z, np.zeros((0, nl, nl)), np.zeros((0, nl))
+        cat = lambda name: np.concatenate([getattr(a, name) for a in arcs])  # noqa: E731
+        owner = np.repeat(np.arange(len(arcs)), sizes)
+        key = owner * F.smesh.n_elements + cat("elem")
+        order = np.argsort(key, kind="stable")  # the points of each (particle, element) together
+        key = key[order]
+        pts = [cat(k)[order] for k in ("elem", "lam", "w", "phi", "r", "normal")] + [owner[order]]
+        start = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
+        ng, nq = len(start), len(key)
+        M = np.empty((ng, nl, nl))
+        f = np.empty((ng, nl))
+        G = 256  # groups per chunk (~3000 points): arrays that stay in cache, not GBs of temporaries
+        for g0 in range(0, ng, G):
+            g1 = min(g0 + G, ng)
+            p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
+            Mq, fq = self._nitsche_points(particles, *(x[p0:p1] for x in pts))
+            M[g0:g1] = np.add.reduceat(Mq, start[g0:g1] - p0, axis=0)
+            f[g0:g1] = np.add.reduceat(fq, start[g0:g1] - p0, axis=0)
+        return pts[0][start], pts[-1][start], M, f
+
+    def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner):
+        """The interface terms' integrands times the weights, per point: (nq, nl, nl) and (nq, nl)."""
         F = self.fluid
         mu, h, gN = F.mu, self.h, self.gamma_n
-        rows, cols, vals = [], [], []
-        rhs_idx, rhs_val = [], []
-        for i, a in enumerate(arcs):
-            if len(a.w) == 0:
-                continue
-            phi, D, _ = self.basis_at(a.lam, F.G[a.elem])
-            n = a.normal  # normal of Omega_f on the discrete interface, into the particle
-            # (D(phi) n): D stored as (xx, yy, sqrt2 xy)
-            Dxy = D[:, :, 2] / np.sqrt(2.0)
-            Dn = np.stack([D[:, :, 0] * n[:, None, 0] + Dxy * n[:, None, 1],
-                           Dxy * n[:, None, 0] + D[:, :, 1] * n[:, None, 1]], axis=-1)  # (nq, 8, 2)
-            nq = len(a.w)
-            # local DOFs: velocity (6 P1 or 12 P2), 3 pressure, 3 rigid
-            kv = len(self.vel_loc)
-            nl = kv + 6
-            T = np.zeros((nq, nl, 2))
-            S = np.zeros((nq, nl, 2))
-            T[:, :kv] = phi[:, self.vel_loc]
-            S[:, :kv] = 2 * mu * Dn[:, self.vel_loc]
-            S[:, kv:kv + 3] = -a.lam[:, :, None] * n[:, None, :]
-            T[:, kv + 3, 0] = -1.0
-            T[:, kv + 4, 1] = -1.0
-            T[:, kv + 5, 0] = a.r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
-            T[:, kv + 5, 1] = -a.r[:, 0]
-            w = a.w
-            Tt = T.transpose(0, 2, 1)
-            ST = S @ Tt  # batched matmul (BLAS), several times faster than the equivalent einsum
-            M = (gN * mu / h) * (T @ Tt) - ST - ST.transpose(0, 2, 1)
-            M *= w[:, None, None]
-            # the slip at the radial projection, made tangential to the discrete interface
-            # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
-            us = slip(a.phi, particles.theta[i], particles.alpha[i])
-            tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
-            us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
-            f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
-            # sum the points of each element first: one local matrix per cut element
-            order = np.argsort(a.elem, kind="stable")
-            el = a.elem[order]
-            start = np.concatenate([[0], np.nonzero(np.diff(el))[0] + 1])
-            M = np.add.reduceat(M[order], start, axis=0)
-            f = np.add.reduceat(f[order], start, axis=0)
-            el = el[start]
-            g = np.concatenate([F.edofs[el], np.broadcast_to(n_fluid + 3 * i + np.arange(3), (len(el), 3))], axis=1)
-            rows.append(np.repeat(g, nl, axis=1).ravel())
-            cols.append(np.tile(g, (1, nl)).ravel())
-            vals.append(M.reshape(-1))
-            rhs_idx.append(g.ravel())
-            rhs_val.append(f.ravel())
-        cat = lambda lst, dt=float: np.concatenate(lst) if lst else np.zeros(0, dtype=dt)  # noqa: E731
-        return cat(rows, np.int64), cat(cols, np.int64), cat(vals), cat(rhs_idx, np.int64), cat(rhs_val)
+        kv = len(self.vel_loc)
+        nl = kv + 6
+        phi, D, _ = self.basis_at(lam, F.G[elem])
+        # (D(phi) n): D stored as (xx, yy, sqrt2 xy); n the normal of Omega_f, into the particle
+        Dxy = D[:, :, 2] / np.sqrt(2.0)
+        Dn = np.stack([D[:, :, 0] * n[:, None, 0] + Dxy * n[:, None, 1],
+                       Dxy * n[:, None, 0] + D[:, :, 1] * n[:, None, 1]], axis=-1)
+        nq = len(w)
+        T = np.zeros((nq, nl, 2))
+        S = np.zeros((nq, nl, 2))
+        T[:, :kv] = phi[:, self.vel_loc]
+        S[:, :kv] = 2 * mu * Dn[:, self.vel_loc]
+        S[:, kv:kv + 3] = -lam[:, :, None] * n[:, None, :]
+        T[:, kv + 3, 0] = -1.0
+        T[:, kv + 4, 1] = -1.0
+        T[:, kv + 5, 0] = r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
+        T[:, kv + 5, 1] = -r[:, 0]
+        Tt = T.transpose(0, 2, 1)
+        ST = S @ Tt  # batched matmul (BLAS), several times faster than the equivalent einsum
+        M = (gN * mu / h) * (T @ Tt) - ST - ST.transpose(0, 2, 1)
+        M *= w[:, None, None]
+        # the slip at the radial projection, made tangential to the discrete interface
+        # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
+        us = slip(ang, particles.theta[owner], particles.alpha[owner])
+        tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
+        us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
+        f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
+        return M, f
 
-    def _ghost(self, cut, inside):
-        """COO triplets of the velocity and pressure ghost penalties on faces of cut elements."""
-        F, fc = self.fluid, self.faces
-        mu, h = F.mu, self.h
+    def face_stencils(self):
+        """The ghost penalties' stencils: ``[(nodes (n_faces, k), DOF offsets), ...]``
+        (pressure, then the two velocity components)."""
+        nv = self.fluid.nv
+        pn, _ = self.p_stencil
+        return [(pn, [2 * nv]), (self.u_stencil[0] if self.p2 else pn, [0, nv])]
+
+    def _ghost_faces(self, cut, inside):
+        """Faces carrying ghost penalties: faces of cut elements with no element inside a disk."""
+        fc = self.faces
         fid = fc.touching(cut)
         if inside.size:
-            bad = np.isin(fc.elems[fid], inside).any(axis=1)
-            fid = fid[~bad]
-        L = fc.length[fid]
-        nv = F.nv
-        rows, cols, vals = [], [], []
+            is_in = np.zeros(self.fluid.smesh.n_elements, dtype=bool)
+            is_in[inside] = True
+            fid = fid[~is_in[fc.elems[fid]].any(axis=1)]
+        return fid
 
-        def add(nodes, M, offsets, scale):
-            k = nodes.shape[1]
-            for off in offsets:
-                g = nodes + off
+    def _ghost_local(self, fid):
+        """Local ghost-penalty matrices of faces ``fid``, one (len(fid), k, k) per stencil of
+        ``face_stencils`` (each used for every offset listed there)."""
+        F = self.fluid
+        mu, h = F.mu, self.h
+        L = self.faces.length[fid][:, None, None]
+        _, pc = self.p_stencil
+        cp = pc[fid]
+        Pm = np.einsum("fk,fl->fkl", cp, cp) * L
+        if self.p2:
+            _, c1, c2 = self.u_stencil
+            _, gw = GAUSS2
+            U = np.einsum("g,fgk,fgl->fkl", gw, c1[fid], c1[fid]) * h
+            U += h**3 * np.einsum("fk,fl->fkl", c2[fid], c2[fid])
+            U *= L * (self.gamma_u * mu)
+        else:
+            U = Pm * (self.gamma_u * mu * h)
+        return [-self.gamma_p * h**3 / mu * Pm, U]
+
+    def _ghost(self, fid):
+        """COO triplets of the ghost penalties on faces ``fid``."""
+        rows, cols, vals = [], [], []
+        for (nodes, offs), M in zip(self.face_stencils(), self._ghost_local(fid)):
+            g0 = nodes[fid]
+            k = g0.shape[1]
+            for off in offs:
+                g = g0 + off
                 rows.append(np.repeat(g, k, axis=1).ravel())
                 cols.append(np.tile(g, (1, k)).ravel())
-                vals.append(scale * M.reshape(-1))
-
-        pn, pc = self.p_stencil
-        cp = pc[fid]
-        add(pn[fid], np.einsum("fk,fl->fkl", cp, cp) * L[:, None, None], [2 * nv], -self.gamma_p * h**3 / mu)
-        if self.p2:
-            un, c1, c2 = self.u_stencil
-            _, gw = GAUSS2
-            M = np.einsum("g,fgk,fgl->fkl", gw, c1[fid], c1[fid]) * h
-            M += h**3 * np.einsum("fk,fl->fkl", c2[fid], c2[fid])
-            add(un[fid], M * L[:, None, None], [0, nv], self.gamma_u * mu)
-        else:
-            add(pn[fid], np.einsum("fk,fl->fkl", cp, cp) * L[:, None, None], [0, nv], self.gamma_u * mu * h)
+                vals.append(M.reshape(-1))
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
     # -- solve -------------------------------------------------------------
-    def solve(self, particles: Particles) -> FlowSolution:
+    def _constraints(self, particles, inside, cut):
+        """Fixed DOFs and values: walls, DOFs of inactive elements, gauge pins at active nodes."""
         F = self.fluid
-        tm = {}
-        t0 = time.perf_counter()
-        n = len(particles)
-        nf = F.n_dof
-        N = nf + 3 * n
-        disks, arcs, inside, cut = self._cut_geometry(particles)
-        tm["quadrature"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        et = F.smesh.etype
-        Kcut = self._fluid_part_of_cut_elements(disks, cut)
-        if self.p2:
-            Ccut = Kcut
-        else:
-            Ccut = Kcut[:, R_IDX[:, None], R_IDX]  # no bubble on cut elements ...
-            if self.bubble_stab:  # ... but the pressure stabilisation its condensation gives on the whole element
-                Ccut = Ccut + (F.C_loc[et[cut]] - F.K_loc[et[cut]][:, R_IDX[:, None], R_IDX])
-        elems = np.concatenate([inside, cut])
-        delta = np.concatenate([-F.C_loc[et[inside]], Ccut - F.C_loc[et[cut]]])
-        data = F.data + F.scatter(elems, delta)
-        A = sp.csr_matrix((data, F.indices, F.indptr), shape=(nf, nf))
-        r1, c1, v1, ri, rv = self._nitsche(particles, arcs, nf)
-        r2, c2, v2 = self._ghost(cut, inside)
-        extra = sp.coo_matrix((np.concatenate([v1, v2]), (np.concatenate([r1, r2]), np.concatenate([c1, c2]))),
-                              shape=(N, N)).tocsr()
-        A = (sp.block_diag([A, sp.csr_matrix((3 * n, 3 * n))], format="csr") + extra).tocsr()
-        b = np.bincount(ri, weights=rv, minlength=N).astype(float)
-        # constraints: walls, inactive DOFs, gauge pins at active nodes
         active_el = np.ones(F.smesh.n_elements, dtype=bool)
         active_el[inside] = False
         nr, nv = F.nr, F.nv
@@ -293,23 +320,84 @@ class CutFEMMethod:
         fixed = np.concatenate([np.array(fixed, dtype=np.int64), inact, nv + inact, 2 * nv + inact_p])
         fixed_vals = np.concatenate([np.array(fixed_vals), np.zeros(2 * len(inact) + len(inact_p))])
         fixed, first = np.unique(fixed, return_index=True)
-        fixed_vals = fixed_vals[first]
-        g = np.zeros(N)
-        g[fixed] = fixed_vals
-        full_A, full_b = A, b
-        b = b - A @ g
-        keep = np.ones(N)
-        keep[fixed] = 0.0
-        Dk = sp.diags(keep)
-        A = (Dk @ A @ Dk + sp.diags(1.0 - keep)).tocsr()
+        return active_el, act_node, fixed, fixed_vals[first]
+
+    def _system(self, fluid_data, nit, ghost_fid, b, fixed, fixed_vals):
+        """The constrained system ``(A, b)`` (fixed rows and columns replaced by the identity,
+        their couplings dropped from the pattern) and the unconstrained ``full_A`` (reactions)."""
+        F = self.fluid
+        nf = F.n_dof
+        N = len(b)
+        el, owner, M, _ = nit
+        kf = len(self.vel_loc) + 3  # fluid DOFs of an element; its block of M is in fluid_data
+        # the fluid operator as the leading block of an N x N matrix: no copy of its 27 M entries
+        indptr = np.concatenate([F.indptr, np.full(N - nf, F.indptr[-1], dtype=F.indptr.dtype)])
+        A = sp.csr_matrix((fluid_data, F.indices, indptr), shape=(N, N))
+        gf = F.edofs[el]
+        gr = nf + 3 * owner[:, None] + np.arange(3)[None, :]
+        r1 = np.concatenate([np.repeat(gf, 3, axis=1).ravel(), np.repeat(gr, kf, axis=1).ravel(),
+                             np.repeat(gr, 3, axis=1).ravel()])
+        c1 = np.concatenate([np.tile(gr, (1, kf)).ravel(), np.tile(gf, (1, 3)).ravel(), np.tile(gr, (1, 3)).ravel()])
+        v1 = np.concatenate([M[:, :kf, kf:].ravel(), M[:, kf:, :kf].ravel(), M[:, kf:, kf:].ravel()])
+        r2, c2, v2 = self._ghost(ghost_fid)
+        extra = sp.coo_matrix((np.concatenate([v1, v2]), (np.concatenate([r1, r2]), np.concatenate([c1, c2]))),
+                              shape=(N, N)).tocsr()
+        A = (A + extra).tocsr()
         A.sort_indices()
+        gvec = np.zeros(N)
+        gvec[fixed] = fixed_vals
+        full_A = A
+        b = b - A @ gvec
+        keep = np.ones(N, dtype=bool)
+        keep[fixed] = False
+        row = np.repeat(np.arange(N), np.diff(A.indptr))
+        col = A.indices
+        data = np.where(keep[row] & keep[col], A.data, 0.0)
+        data[(row == col) & ~keep[row]] = 1.0  # every fixed DOF is a fluid DOF: its diagonal is stored
+        A = sp.csr_matrix((data, col.copy(), A.indptr.copy()), shape=(N, N))  # full_A keeps its arrays
+        A.eliminate_zeros()
         b[fixed] = fixed_vals
+        return A, b, full_A
+
+    def solve(self, particles: Particles) -> FlowSolution:
+        F = self.fluid
+        tm = {}
+        t0 = time.perf_counter()
+        n = len(particles)
+        nf = F.n_dof
+        N = nf + 3 * n
+        disks, arcs, inside, cut = self._cut_geometry(particles)
+        tm["quadrature"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        et = F.smesh.etype
+        cutq = self._cut_moments(disks, cut)
+        Kcut = self._fluid_part_of_cut_elements(disks, cut, moments=cutq)
+        if self.p2:
+            Ccut = Kcut
+        else:
+            Ccut = Kcut[:, R_IDX[:, None], R_IDX]  # no bubble on cut elements ...
+            if self.bubble_stab:  # ... but the pressure stabilisation its condensation gives on the whole element
+                Ccut = Ccut + (F.C_loc[et[cut]] - F.K_loc[et[cut]][:, R_IDX[:, None], R_IDX])
+        nit = self._nitsche(particles, arcs)
+        el, owner, M, f = nit
+        kv = len(self.vel_loc) + 3
+        elems = np.concatenate([inside, cut])
+        # element-local parts: inside elements removed, cut elements' fluid part, Nitsche fluid block
+        fluid_data = F.data + F.scatter(np.concatenate([elems, el]), np.concatenate(
+            [-F.C_loc[et[inside]], Ccut - F.C_loc[et[cut]], M[:, :kv, :kv]]))
+        g = np.concatenate([F.edofs[el], nf + 3 * owner[:, None] + np.arange(3)[None, :]], axis=1)
+        b = np.bincount(g.ravel(), weights=f.ravel(), minlength=N).astype(float)
+        ghost_fid = self._ghost_faces(cut, inside)
+        active_el, act_node, fixed, fixed_vals = self._constraints(particles, inside, cut)
+        cutq.active = np.nonzero(active_el)[0]
+        full_b = b.copy()
+        A, b, full_A = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
         tm["assembly"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        if self.solver is None or self._pattern is None or not (
+        if (self.solver is None or self._pattern is None or not (
                 self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
-                and np.array_equal(self._pattern[1], A.indices)):
+                and np.array_equal(self._pattern[1], A.indices))):
             self.solver = make_solver(self.solver_name, A.indptr, A.indices, N)
             self._pattern = (A.indptr.copy(), A.indices.copy())
         self.solver.factorize(A.data)
@@ -319,6 +407,7 @@ class CutFEMMethod:
         tm["solve"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
+        nv = F.nv
         residual = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), 1e-300))
         reaction = (full_A @ x - full_b)[:nf]
         if self.p2:
@@ -335,11 +424,11 @@ class CutFEMMethod:
             # quadrature's, so that fluid + interiors measure exactly |Omega| and a constant
             # shift of the solution is removed exactly
             areas = np.array([q.w.sum() for q in disks])
-            mean = self._fluid_integral(u, u_b, disks, active_el, cut)
+            mean = self._fluid_integral(u, u_b, cutq)
             mean = (mean + areas @ v) / F.smesh.box.area
             u -= mean
             v -= mean
-        p -= self._fluid_mean_pressure(p, disks, active_el, cut)
+        p -= self._fluid_mean_pressure(p, cutq)
         self._fill_interiors(u, particles, v, omega, disks)
         tm["velocities"] = time.perf_counter() - t0
         err = np.zeros(n)  # the squirming constraint is exact in the unknowns
@@ -355,46 +444,53 @@ class CutFEMMethod:
 
         F = self.fluid
         kv = len(self.vel_loc) // 2
-        box = F.smesh.box
-        for i, (c, q) in enumerate(zip(particles.x, disks)):
-            cand = np.unique(F.edofs[np.concatenate([q.inside, q.cut]), :kv])
-            r = box.minimum_image(self.node_x[cand] - c)
-            inside = np.einsum("kd,kd->k", r, r) < particles.R**2
-            k, rk = cand[inside], r[inside]
-            u[k] = v[i] + omega[i] * np.stack([-rk[:, 1], rk[:, 0]], axis=1) + u_theta(
-                rk, np.zeros(2), particles.theta[i], particles.alpha[i], particles.R)
+        if not len(disks):
+            return
+        nodes = [F.edofs[np.concatenate([q.inside, q.cut]), :kv].ravel() for q in disks]
+        owner = np.repeat(np.arange(len(disks)), [len(k) for k in nodes])
+        cand = np.concatenate(nodes)
+        r = F.smesh.box.minimum_image(self.node_x[cand] - particles.x[owner])
+        inside = np.einsum("kd,kd->k", r, r) < particles.R**2
+        k, rk, i = cand[inside], r[inside], owner[inside]
+        u[k] = v[i] + omega[i][:, None] * np.stack([-rk[:, 1], rk[:, 0]], axis=1) + u_theta(
+            rk, np.zeros(2), particles.theta[i], particles.alpha[i], particles.R)
 
-    def _fluid_mean_pressure(self, p, disks, active_el, cut):
-        """Mean of the P1 pressure over ``Omega_f`` (the pressure gauge)."""
+    def _fluid_mean_pressure(self, p, cutq):
+        """Mean of the P1 pressure over ``Omega_f`` (the pressure gauge):
+        ``int_{Omega_f} p = sum_T int_T p - sum_{T cut} sum_a p_a int_{T∩B_h} lam_a``."""
         F = self.fluid
         red = F.smesh.node_map[F.smesh.t].T
-        el = np.nonzero(active_el)[0]
+        el = cutq.active
         tot = (F.area[el] / 3) @ p[red[el]].sum(axis=1)
         vol = F.area[el].sum()
-        for q in disks:
-            sel = np.isin(q.elem, cut)
-            tot -= q.w[sel] @ np.einsum("qk,qk->q", q.lam[sel], p[red[q.elem[sel]]])
-            vol -= q.w[sel].sum()
+        m = cutq.M.sum(axis=2)  # int_{T∩B_h} lam_a
+        tot -= np.einsum("ea,ea->", m, p[red[cutq.el]])
+        vol -= m.sum()
         return tot / vol
 
-    def _fluid_integral(self, u, u_b, disks, active_el, cut):
-        """``int_{Omega_f} u_h``: whole active elements minus the disk parts of cut ones."""
+    def _fluid_integral(self, u, u_b, cutq):
+        """``int_{Omega_f} u_h``: whole active elements minus the disk parts of cut ones.
+
+        P2 (``N_a = lam_a (2 lam_a - 1)``, ``N_ab = 4 lam_a lam_b``):
+        ``int_{T∩B_h} N_a = 2 M_aa - sum_b M_ab`` and ``int_{T∩B_h} N_ab = 4 M_ab``
+        with the moments ``M_ab = int_{T∩B_h} lam_a lam_b``; mini (P1 part only on cut
+        elements): ``int_{T∩B_h} lam_a = sum_b M_ab``.
+        """
         F = self.fluid
         kv = len(self.vel_loc) // 2
         sd = F.edofs[:, :kv]  # scalar velocity DOFs of each element
-        el = np.nonzero(active_el)[0]
+        el = cutq.active
         if self.p2:  # int_T N_a = 0, int_T N_ab = |T|/3
             tot = np.array([(F.area[el] / 3) @ u[sd[el, 3:], d].sum(axis=1) for d in range(2)])
         else:
             tot = np.array([(F.area[el] / 3) @ u[sd[el], d].sum(axis=1) for d in range(2)])
             tot += 0.45 * (F.area @ u_b)
-        for q in disks:
-            sel = np.isin(q.elem, cut)
-            if not sel.any():
-                continue
-            e, lam, w = q.elem[sel], q.lam[sel], q.w[sel]
-            phi, _, _ = self.basis_at(lam, F.G[e])
-            U = np.concatenate([u[sd[e], 0], u[sd[e], 1]], axis=1)
-            uq = np.einsum("qkd,qk->qd", phi[:, self.vel_loc], U)
-            tot -= w @ uq
+        M, e = cutq.M, cutq.el
+        m = M.sum(axis=2)
+        if self.p2:
+            wts = np.concatenate([2 * np.einsum("eaa->ea", M) - m,
+                                  4 * np.stack([M[:, 0, 1], M[:, 1, 2], M[:, 2, 0]], axis=1)], axis=1)
+        else:
+            wts = m
+        tot -= np.einsum("ek,ekd->d", wts, u[sd[e]])
         return tot
