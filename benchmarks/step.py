@@ -7,16 +7,21 @@ system with ``skfem.asm`` (viscous + divergence + the penalty form over every
 element with the disk indicator as coefficient), the baseline the fixed-pattern
 update replaces.  Usage: ``python benchmarks/step.py [--grids 100,200,350] [--repeat 3]``.
 
-With ``--n 150,300,450 [--method cutfem] [--grids 350] [--radius 0.015]`` it runs
-suspensions instead (random placement, seed 0) and reports per step the fluid
-solve (split as the method reports it) and the contact projection, and the QP
-time against N.
+With ``--n 150,300,450 [--method cutfem] [--grids 350] [--radius 0.015] [--naive]`` it
+runs suspensions instead (random placement, seed 0; each row in its own process, so
+its peak memory is its own) and reports the median full step after a warm-up step
+(fluid solve split as the method reports it, contact projection, HDF5 output), and
+with ``--naive`` the naive baseline's step in the same process as a ratio, with the
+particle velocities of both paths compared.  ``--issue`` runs the performance
+issue's whole table: N = 1, 150, 300, 450 at grid 350; grids 100, 200, 350, 500 at
+N = 150 (the baseline at grid 200); the contact QP alone against N; fitted exponents.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
 
@@ -93,30 +98,148 @@ def bench(grid: int, repeat: int, R: float = 0.05):
     }
 
 
-def bench_suspension(grid: int, n: int, method: str, R: float, repeat: int):
+def _naive_fluid(F):
+    """The naive baseline's fluid operator: a full ``skfem.asm`` of the whole box (periodic map,
+    constraints), as a code that re-assembles everything each step would build it."""
+    return F._assemble_skfem()
+
+
+def bench_suspension(grid: int, n: int, method: str, R: float, repeat: int, naive: bool = False, dt_cells: float = 0.2):
+    """One suspension row: the median full step (fluid solve split by phase, contacts, HDF5 output).
+
+    With ``naive``, the same configurations are also solved by the naive baseline -- the fluid
+    operator re-assembled in full by scikit-fem, the cut elements integrated point by point
+    instead of from their moments, and a fresh factorisation with its analysis --
+    reported as a ratio to the production step, and the particle velocities of the two paths
+    are compared (they must agree to 1e-8 relative: same discrete problem, two assemblies).
+    """
+    import resource
+
     from squirm.contact import Contacts
     from squirm.scenes import Common, build_method, suspension
 
-    c = Common(grid=grid, radius=R, method=method, dt=0.2 / grid)
+    c = Common(grid=grid, radius=R, method=method, dt=dt_cells / grid)
     scene = suspension(c, n=n)
     t0 = time.perf_counter()
     m = build_method(scene.box, c)
     setup = time.perf_counter() - t0
-    contacts = Contacts(h=m.fluid.smesh.h)
+    contacts = Contacts(h=m.fluid.smesh.h) if n > 1 else None
     sim = Simulation(scene.box, scene.particles, m, c.dt, project=contacts)
-    fluid, cont, phases = [], [], {}
-    for k in range(repeat + 1):
-        rec = sim.step()
-        if k == 0:
-            continue
-        fluid.append(sum(v for key, v in rec.solution.timings.items() if key != "cg_iterations"))
-        cont.append(contacts.seconds)
-        for key, v in rec.solution.timings.items():
-            phases.setdefault(key, []).append(v)
-    return {"grid": grid, "n": n, "method": method, "R": R, "area_fraction": scene.extra["area_fraction"],
-            "n_dof": m.fluid.n_dof, "setup_s": setup, "fluid_s": float(np.median(fluid)),
-            "contacts_s": float(np.median(cont)), "qp_calls": contacts.calls,
-            "phases_s": {k: float(np.median(v)) for k, v in phases.items()}}
+    step, fluid, cont, out, phases = [], [], [], [], {}
+    naive_t, naive_dv = [], []
+    with tempfile.TemporaryDirectory() as d:
+        with Writer(f"{d}/b.h5", scene.box, scene.particles, {"grid": grid}) as w:
+            for k in range(repeat + 1):
+                P = sim.particles
+                t1 = time.perf_counter()
+                rec = sim.step()
+                t2 = time.perf_counter()
+                w.record(rec, {"step_time": rec.step_time, "min_gap": rec.min_gap})
+                w.flush()
+                t3 = time.perf_counter()
+                if k == 0:
+                    continue  # warm-up: first-touch allocations, OSQP set-up
+                step.append(t3 - t1)
+                out.append(t3 - t2)
+                fluid.append(sum(v for key, v in rec.solution.timings.items() if key != "cg_iterations"))
+                cont.append(contacts.seconds if contacts else 0.0)
+                for key, v in rec.solution.timings.items():
+                    phases.setdefault(key, []).append(v)
+                if naive:
+                    F = m.fluid
+                    keep = F.data
+                    t4 = time.perf_counter()
+                    F.data = _naive_fluid(F)
+                    m.solver = None  # fresh factorisation, analysis included
+                    m.pointwise = True  # cut elements from per-point products, not element moments
+                    s2 = m.solve(P)
+                    m.pointwise = False
+                    naive_t.append(time.perf_counter() - t4 + (contacts.seconds if contacts else 0.0))
+                    F.data = keep
+                    Va, Vb = np.c_[rec.u, rec.w], np.c_[s2.v, s2.omega]
+                    naive_dv.append(float(np.abs(Va - Vb).max() / max(np.abs(Vb).max(), 1e-300)))
+    row = {"grid": grid, "n": n, "method": method, "element": m.fluid.element, "R": R,
+           "R_over_dx": R * grid, "area_fraction": scene.extra["area_fraction"], "n_dof": m.fluid.n_dof,
+           "setup_s": setup, "step_s": float(np.median(step)), "fluid_s": float(np.median(fluid)),
+           "contacts_s": float(np.median(cont)), "output_s": float(np.median(out)),
+           "qp_calls": contacts.calls if contacts else 0,
+           "phases_s": {k: float(np.median(v)) for k, v in phases.items()},
+           "peak_memory_GB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
+    if naive:
+        row["naive_step_s"] = float(np.median(naive_t))
+        row["ratio_naive_to_step"] = row["naive_step_s"] / row["step_s"]
+        row["max_rel_velocity_difference_naive"] = max(naive_dv)
+    return row
+
+
+def bench_qp(ns, R: float = 0.015, seed: int = 0, repeat: int = 5):
+    """The contact QP alone against N: random placement, velocities that drive every near
+    pair into contact within one step (so every gap is a constraint and many are active)."""
+    from squirm.contact import Contacts, near_gaps
+    from squirm.geometry import Box
+    from squirm.placement import random_placement
+
+    rows = []
+    for n in ns:
+        box = Box(1.0, 1.0, (True, True))
+        h = np.sqrt(2) / 350
+        x = random_placement(box, n, R, h, np.random.default_rng(seed))
+        P = Particles(x, np.zeros(n), 1.0, R)
+        v = np.random.default_rng(seed + 1).normal(size=(n, 2))
+        dt = 2 * h / np.abs(v).max()
+        c = Contacts(h=h)
+        c(box, P, v, dt)  # warm-up (OSQP set-up code paths)
+        ts = []
+        for _ in range(repeat):
+            c._warm = {}
+            c(box, P, v, dt)
+            ts.append(c.seconds)
+        rows.append({"n": n, "gaps": len(near_gaps(box, P.x, R, v, dt, h).b), "active": c.active,
+                     "qp_s": float(np.median(ts))})
+    return rows
+
+
+def fit_exponent(x, y) -> float:
+    """Least-squares slope of log y against log x."""
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+def _row_subprocess(grid, n, method, R, repeat, naive, cache: str | None = None) -> dict:
+    """A row in its own process, so that its peak memory is its own; with ``cache`` (a
+    directory) each finished row is kept there and reused, so an interrupted table resumes."""
+    import subprocess
+    import sys
+
+    key = f"{grid}_{n}_{method}_{R}_{repeat}_{int(naive)}.json"
+    if cache and os.path.exists(os.path.join(cache, key)):
+        with open(os.path.join(cache, key)) as f:
+            return json.load(f)
+    cmd = [sys.executable, __file__, "--row", f"{grid},{n},{method},{R},{repeat},{int(naive)}"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode:
+        raise SystemExit(f"row {grid},{n},{method} failed:\n{r.stderr}")
+    if cache:
+        os.makedirs(cache, exist_ok=True)
+        with open(os.path.join(cache, key), "w") as f:
+            f.write(r.stdout)
+    return json.loads(r.stdout)
+
+
+def issue_table(a) -> dict:
+    """The performance issue's table: N = 1..450 at grid 350, grids 100..500 at N = 150, the
+    naive baseline at grid 200, the contact QP against N, fitted exponents."""
+    rows_n = [_row_subprocess(350, n, a.method, a.radius, a.repeat, False, a.cache) for n in (1, 150, 300, 450)]
+    rows_g = [_row_subprocess(g, 150, a.method, a.radius, a.repeat, g == 200, a.cache) for g in (100, 200, 500)]
+    rows_g.insert(2, next(r for r in rows_n if r["n"] == 150))
+    n150 = [r for r in rows_n if r["n"] > 1]
+    res = {"rows_n_at_grid_350": rows_n, "rows_grid_at_n_150": rows_g,
+           "exponent_step_vs_n": fit_exponent([r["n"] for r in n150], [r["step_s"] for r in n150]),
+           "exponent_step_vs_dof": fit_exponent([r["n_dof"] for r in rows_g], [r["step_s"] for r in rows_g]),
+           "exponent_factorize_vs_dof": fit_exponent([r["n_dof"] for r in rows_g],
+                                                     [r["phases_s"]["factorize"] for r in rows_g]),
+           "qp": bench_qp([150, 300, 450])}
+    res["exponent_qp_vs_n"] = fit_exponent([r["n"] for r in res["qp"]], [r["qp_s"] for r in res["qp"]])
+    return res
 
 
 def main():
@@ -126,14 +249,27 @@ def main():
     ap.add_argument("--n", default="", help="particle counts: suspension mode")
     ap.add_argument("--method", default="cutfem")
     ap.add_argument("--radius", type=float, default=0.015)
+    ap.add_argument("--naive", action="store_true", help="suspension mode: also the naive baseline")
+    ap.add_argument("--issue", action="store_true", help="the performance issue's whole table")
+    ap.add_argument("--cache", default=None, help="directory keeping finished suspension rows (resume)")
+    ap.add_argument("--row", default="", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.row:
+        g, n, meth, R, rep, nv = a.row.split(",")
+        print(json.dumps(bench_suspension(int(g), int(n), meth, float(R), int(rep), bool(int(nv)))))
+        return
+    meta = {"version": __version__, "date": time.strftime("%Y-%m-%d"), "cores": os.cpu_count(),
+            "memory_GB": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30}
+    if a.issue:
+        print(json.dumps({"benchmark": "step_issue", **meta, **issue_table(a)}, indent=1))
+        return
     if a.n:
-        rows = [bench_suspension(int(g), int(n), a.method, a.radius, a.repeat)
+        rows = [_row_subprocess(int(g), int(n), a.method, a.radius, a.repeat, a.naive, a.cache)
                 for g in a.grids.split(",") for n in a.n.split(",")]
-        print(json.dumps({"benchmark": "step_suspension", "version": __version__, "rows": rows}, indent=1))
+        print(json.dumps({"benchmark": "step_suspension", **meta, "rows": rows}, indent=1))
         return
     rows = [bench(int(g), a.repeat) for g in a.grids.split(",")]
-    print(json.dumps({"benchmark": "step", "version": __version__, "rows": rows}, indent=1))
+    print(json.dumps({"benchmark": "step", **meta, "rows": rows}, indent=1))
 
 
 if __name__ == "__main__":

@@ -137,3 +137,39 @@ def test_moment_assembly_of_cut_elements_equals_the_pointwise_one():
     fast = m._fluid_part_of_cut_elements(disks, cut)
     slow = m._fluid_part_of_cut_elements(disks, cut, pointwise=True)
     assert np.abs(fast - slow).max() <= 1e-12 * np.abs(slow).max()
+
+
+@pytest.mark.parametrize("element", ["p2", "mini"])
+def test_fluid_integrals_from_moments_equal_the_pointwise_quadrature(element):
+    """``int_{Omega_f} u_h`` and ``int_{Omega_f} p_h`` (the velocity and pressure gauges) from
+    the cut elements' moments ``M_ab`` against the same integrals summed point by point over
+    the disks' quadrature: equal to round-off for any nodal field (random here)."""
+    from squirm.fem.cutfem import CutFEMMethod
+    from squirm.fem.fluid import FluidOperator
+
+    F = FluidOperator(structured_mesh(Box(), 40), element=element)
+    m = CutFEMMethod(F)
+    P = Particles([[0.31, 0.42], [0.7, 0.66]], [0.3, 2.0], 1.0, 0.1)
+    disks, _, inside, cut = m._cut_geometry(P)
+    cq = m._cut_moments(disks, cut)
+    active = np.ones(F.smesh.n_elements, dtype=bool)
+    active[inside] = False
+    cq.active = np.nonzero(active)[0]
+    rng = np.random.default_rng(0)
+    u = rng.normal(size=(F.nv, 2))
+    u_b = None if element == "p2" else rng.normal(size=(F.smesh.n_elements, 2)) * 0.0
+    p = rng.normal(size=F.nr)
+    kv = len(m.vel_loc) // 2
+    sd = F.edofs[:, :kv]
+    red = F.smesh.node_map[F.smesh.t].T
+    # the same integrals point by point: whole active elements by the exact rule, minus the points
+    whole_u = m._fluid_integral(u, u_b, type(cq)(cq.elem[:0], cq.lam[:0], cq.w[:0], cq.start[:0], cq.el[:0],
+                                                  cq.M[:0], cq.active))
+    phi, _, _ = m.basis_at(cq.lam, F.G[cq.elem])
+    U = np.concatenate([u[sd[cq.elem], 0], u[sd[cq.elem], 1]], axis=1)
+    pointwise_u = whole_u - cq.w @ np.einsum("qkd,qk->qd", phi[:, m.vel_loc], U)
+    assert np.allclose(m._fluid_integral(u, u_b, cq), pointwise_u, rtol=1e-12, atol=1e-14)
+    el = cq.active
+    tot = (F.area[el] / 3) @ p[red[el]].sum(axis=1) - cq.w @ np.einsum("qa,qa->q", cq.lam, p[red[cq.elem]])
+    vol = F.area[el].sum() - cq.w.sum()
+    assert abs(m._fluid_mean_pressure(p, cq) - tot / vol) < 1e-12 * max(1.0, abs(tot / vol))

@@ -103,6 +103,7 @@ class CutFEMMethod:
             xr = np.vstack([xr, xr[en[:, 0]] + 0.5 * d])
         self.node_x = xr
         self.solver_name = solver
+        self.pointwise = False  # cut elements from the per-point products (the benchmarks' naive path)
         self.solver = None
         self._pattern = None
 
@@ -371,7 +372,7 @@ class CutFEMMethod:
         t0 = time.perf_counter()
         et = F.smesh.etype
         cutq = self._cut_moments(disks, cut)
-        Kcut = self._fluid_part_of_cut_elements(disks, cut, moments=cutq)
+        Kcut = self._fluid_part_of_cut_elements(disks, cut, pointwise=self.pointwise, moments=cutq)
         if self.p2:
             Ccut = Kcut
         else:
