@@ -107,3 +107,23 @@ def test_cut_cell_rule_is_smoother_than_the_indicator():
         out[rule] = (np.ptp(sp) / sp.mean(), np.abs(om).max())
     assert out["subcell"][1] < 0.5 * out["indicator"][1]
     assert out["subcell"][0] <= out["indicator"][0] * 1.05
+
+
+def test_particle_term_from_moments_equals_the_pointwise_products():
+    """The penalty term from the 25 per-point moments against the 8x8 products of the
+    basis strains at every point (same points): equal to round-off, for disks that are
+    cut by the grid, straddle a periodic side and lie close together."""
+    from squirm.fem.fluid import FluidOperator
+    from squirm.fem.mesh import structured_mesh
+    from squirm.fem.penalty import PenaltyMethod
+    from squirm.geometry import Box, Particles
+
+    F = FluidOperator(structured_mesh(Box(), 50))
+    m = PenaltyMethod(F)
+    P = Particles([[0.3, 0.3], [0.47, 0.33], [0.02, 0.75]], [0.1, 1.2, 2.5], 1.0, 0.08)
+    pts = m.points(P)
+    e1, M1, f1 = m.particle_term(pts)
+    e2, M2, f2 = m.particle_term_pointwise(pts)
+    assert np.array_equal(e1, e2)
+    assert np.abs(M1 - M2).max() <= 1e-13 * np.abs(M2).max()
+    assert np.abs(f1 - f2).max() <= 1e-13 * np.abs(f2).max()

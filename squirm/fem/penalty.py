@@ -24,7 +24,7 @@ from ..geometry import Particles
 from ..squirmer import D_u_theta, u_theta
 from .cutcell import disk_quadrature
 from .fluid import FluidOperator, condense
-from .mini import basis_at, N_VEL
+from .mini import SQ2, basis_at, N_VEL
 from .solvers import make_solver
 
 EPS_RANGE = (1e-10, 1e-1)
@@ -101,23 +101,81 @@ class PenaltyMethod:
         return _Points(**cat)
 
     # -- particle term -----------------------------------------------------
-    def particle_term(self, pts: _Points, chunk: int = 200_000):
+    def particle_term(self, pts: _Points):
         """Per touched element: the penalty matrix ``(1/eps) int_{B∩T} D(phi_k):D(phi_l)``
-        (8x8) and load ``(1/eps) int_{B∩T} D(u_theta):D(phi_k)`` (8)."""
+        (8x8) and load ``(1/eps) int_{B∩T} D(u_theta):D(phi_k)`` (8), from moments.
+
+        Every velocity basis gradient is ``sum_j c_kj(lam) G_j`` (``G_j`` the barycentric
+        gradients): ``c = e_a`` for the P1 function of vertex ``a`` and ``c_j = 27 mu_j``
+        for the bubble, ``mu_j = lam_b lam_c`` ({j, b, c} = {0, 1, 2}).  So the element
+        integrals need only ``int 1``, ``int mu_j``, ``int mu_i mu_j``, ``int D(u_theta)`` and
+        ``int mu_j D(u_theta)`` over ``B ∩ T`` -- 25 numbers per point instead of the
+        8x8 products of the strains (``particle_term_pointwise``, equal to round-off).
+        """
         F = self.fluid
-        elems, inv = np.unique(pts.elem, return_inverse=True)
-        M = np.zeros((len(elems), N_VEL, N_VEL))
-        f = np.zeros((len(elems), N_VEL))
-        for s in range(0, len(pts.w), chunk):
-            sl = slice(s, s + chunk)
-            _, D, _ = basis_at(pts.lam[sl], F.G[pts.elem[sl]])
-            wD = D * pts.w[sl, None, None]
-            Mq = np.einsum("qki,qli->qkl", wD, D).reshape(len(wD), -1)
-            fq = np.einsum("qki,qi->qk", wD, pts.Dth[sl])
-            idx = inv[sl]
-            M += np.stack([np.bincount(idx, weights=Mq[:, j], minlength=len(elems)) for j in range(N_VEL * N_VEL)],
-                          axis=1).reshape(-1, N_VEL, N_VEL)
-            f += np.stack([np.bincount(idx, weights=fq[:, j], minlength=len(elems)) for j in range(N_VEL)], axis=1)
+        if not len(pts.w):
+            z = np.zeros(0, dtype=np.int64)
+            return z, np.zeros((0, N_VEL, N_VEL)), np.zeros((0, N_VEL))
+        order = np.argsort(pts.elem, kind="stable")
+        e_s = pts.elem[order]
+        start = np.concatenate([[0], np.nonzero(np.diff(e_s))[0] + 1])
+        elems = e_s[start]
+        lam, w, Dth = pts.lam[order], pts.w[order], pts.Dth[order]
+        mu = np.stack([lam[:, 1] * lam[:, 2], lam[:, 0] * lam[:, 2], lam[:, 0] * lam[:, 1]], axis=1)
+        wmu = w[:, None] * mu
+        per_point = np.concatenate([w[:, None], wmu, (wmu[:, :, None] * mu[:, None, :]).reshape(-1, 9),
+                                    w[:, None] * Dth, (wmu[:, :, None] * Dth[:, None, :]).reshape(-1, 9)], axis=1)
+        mom = np.add.reduceat(per_point, start, axis=0)
+        m0, m2, m4 = mom[:, 0], mom[:, 1:4], mom[:, 4:13].reshape(-1, 3, 3)
+        e0, e2 = mom[:, 13:16], mom[:, 16:25].reshape(-1, 3, 3)
+        ne = len(elems)
+        # T[k, i, l, j] = int c_ki c_lj  (k, l: P1_0, P1_1, P1_2, bubble)
+        T = np.zeros((ne, 4, 3, 4, 3))
+        eye = np.eye(3)
+        T[:, :3, :, :3, :] = m0[:, None, None, None, None] * np.einsum("ki,lj->kilj", eye, eye)
+        T[:, :3, :, 3, :] = 27.0 * np.einsum("ki,ej->ekij", eye, m2)
+        T[:, 3, :, :3, :] = 27.0 * np.einsum("lj,ei->eilj", eye, m2)
+        T[:, 3, :, 3, :] = 729.0 * m4
+        G = F.G[elems]  # (ne, 3, 2)
+        S = np.einsum("ekilj,eip,ejq->eklpq", T, G, G, optimize=True)  # int (grad_p phi_k)(grad_q phi_l)
+        # Fl[k, p, r] = int (grad_p phi_k) D(u_theta)_r
+        C = np.zeros((ne, 4, 3, 3))  # int c_ki D(u_theta)_r
+        C[:, :3] = np.einsum("ki,er->ekir", eye, e0)
+        C[:, 3] = 27.0 * e2
+        Fl = np.einsum("ekir,eip->ekpr", C, G)
+        ix, iy = [0, 1, 2, 6], [3, 4, 5, 7]
+        M = np.zeros((ne, N_VEL, N_VEL))
+        # strains (dot representation): x-component function (g_x, 0, g_y/sqrt2), y: (0, g_y, g_x/sqrt2)
+        M[:, np.ix_(ix, ix)[0], np.ix_(ix, ix)[1]] = S[..., 0, 0] + 0.5 * S[..., 1, 1]
+        M[:, np.ix_(iy, iy)[0], np.ix_(iy, iy)[1]] = S[..., 1, 1] + 0.5 * S[..., 0, 0]
+        M[:, np.ix_(ix, iy)[0], np.ix_(ix, iy)[1]] = 0.5 * S[..., 1, 0]
+        M[:, np.ix_(iy, ix)[0], np.ix_(iy, ix)[1]] = 0.5 * S[..., 0, 1]
+        f = np.zeros((ne, N_VEL))
+        f[:, ix] = Fl[:, :, 0, 0] + Fl[:, :, 1, 2] / SQ2
+        f[:, iy] = Fl[:, :, 1, 1] + Fl[:, :, 0, 2] / SQ2
+        return elems, M / self.eps, f / self.eps
+
+    def particle_term_pointwise(self, pts: _Points, chunk: int = 100_000):
+        """``particle_term`` from the basis functions' strains at every point (the reference
+        the moment form is tested against): points sorted by element, summed with ``reduceat``."""
+        F = self.fluid
+        order = np.argsort(pts.elem, kind="stable")
+        el_sorted = pts.elem[order]
+        start = np.concatenate([[0], np.nonzero(np.diff(el_sorted))[0] + 1]) if len(order) else np.zeros(0, int)
+        elems = el_sorted[start]
+        M = np.empty((len(elems), N_VEL, N_VEL))
+        f = np.empty((len(elems), N_VEL))
+        ng, nq = len(start), len(order)
+        g0 = 0
+        while g0 < ng:  # chunks of whole elements, about `chunk` points each
+            g1 = max(int(np.searchsorted(start, start[g0] + chunk)), g0 + 1)
+            p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
+            idx = order[p0:p1]
+            _, D, _ = basis_at(pts.lam[idx], F.G[pts.elem[idx]])
+            wD = D * pts.w[idx, None, None]
+            M[g0:g1] = np.add.reduceat(wD @ D.transpose(0, 2, 1), start[g0:g1] - p0, axis=0)
+            f[g0:g1] = np.add.reduceat(np.einsum("qki,qi->qk", wD, pts.Dth[idx]), start[g0:g1] - p0, axis=0)
+            g0 = g1
         return elems, M / self.eps, f / self.eps
 
     # -- solve -------------------------------------------------------------
@@ -176,7 +234,11 @@ class PenaltyMethod:
         return np.concatenate([u[red, 0], u[red, 1], u_b[elem]], axis=1)
 
     def particle_velocities(self, particles: Particles, pts: _Points, u, u_b):
-        """Eqs. (19)-(20) and the constraint error, from the quadrature points."""
+        """Eqs. (19)-(20) and the constraint error, from the quadrature points.
+
+        ``u_h = sum_a lam_a u_a + b u_b`` and ``grad u_h = sum_a u_a G_a + u_b grad b`` with
+        ``b = 27 lam_0 lam_1 lam_2`` evaluated directly (no basis tables).
+        """
         F = self.fluid
         n = len(particles)
         v = np.zeros((n, 2))
@@ -184,10 +246,17 @@ class PenaltyMethod:
         err = np.zeros(n)
         if len(pts.w) == 0:
             return v, omega, err
-        U = self.local_values(u, u_b, pts.elem)
-        phi, D, _ = basis_at(pts.lam, F.G[pts.elem])
-        uq = np.einsum("qkd,qk->qd", phi, U) - pts.uth
-        Dq = np.einsum("qki,qk->qi", D, U) - pts.Dth
+        e, lam = pts.elem, pts.lam
+        red = F.edofs[:, :3]
+        G = F.G[e]  # (nq, 3, 2)
+        ua = u[red[e]]  # (nq, 3, 2): nodal values
+        ub = u_b[e]  # (nq, 2)
+        l0, l1, l2 = lam[:, 0], lam[:, 1], lam[:, 2]
+        b = 27.0 * l0 * l1 * l2
+        gb = 27.0 * ((l1 * l2)[:, None] * G[:, 0] + (l0 * l2)[:, None] * G[:, 1] + (l0 * l1)[:, None] * G[:, 2])
+        uq = np.einsum("qa,qad->qd", lam, ua) + b[:, None] * ub - pts.uth
+        grad = np.einsum("qad,qai->qdi", ua, G) + ub[:, :, None] * gb[:, None, :]  # grad[d, i] = d u_d / d x_i
+        Dq = np.stack([grad[:, 0, 0], grad[:, 1, 1], (grad[:, 0, 1] + grad[:, 1, 0]) / SQ2], axis=1) - pts.Dth
         w = pts.w
         area = np.bincount(pts.pid, weights=w, minlength=n)
         J = np.bincount(pts.pid, weights=w * np.einsum("qd,qd->q", pts.r, pts.r), minlength=n)
