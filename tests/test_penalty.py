@@ -122,8 +122,40 @@ def test_particle_term_from_moments_equals_the_pointwise_products():
     m = PenaltyMethod(F)
     P = Particles([[0.3, 0.3], [0.47, 0.33], [0.02, 0.75]], [0.1, 1.2, 2.5], 1.0, 0.08)
     pts = m.points(P)
-    e1, M1, f1 = m.particle_term(pts)
+    e1, M1, f1, _ = m.particle_term(pts)
     e2, M2, f2 = m.particle_term_pointwise(pts)
     assert np.array_equal(e1, e2)
     assert np.abs(M1 - M2).max() <= 1e-13 * np.abs(M2).max()
     assert np.abs(f1 - f2).max() <= 1e-13 * np.abs(f2).max()
+
+
+def test_particle_velocities_from_moments_equal_the_pointwise_sums():
+    """Eqs. (19)-(20) and the constraint error from the groups' moments against the same
+    integrals summed point by point with the basis tables (random nodal field): equal to
+    round-off (the error, a difference of O(1) terms, to 1e-10 relative)."""
+    from squirm.fem.fluid import FluidOperator
+    from squirm.fem.mesh import structured_mesh
+    from squirm.fem.mini import basis_at
+    from squirm.fem.penalty import PenaltyMethod
+    from squirm.geometry import Box, Particles
+
+    F = FluidOperator(structured_mesh(Box(), 50))
+    m = PenaltyMethod(F)
+    P = Particles([[0.3, 0.3], [0.47, 0.33], [0.02, 0.75]], [0.1, 1.2, 2.5], 1.0, 0.08)
+    pts = m.points(P)
+    rng = np.random.default_rng(1)
+    u, u_b = rng.normal(size=(F.nr, 2)), rng.normal(size=(F.smesh.n_elements, 2))
+    v, omega, err = m.particle_velocities(P, pts, u, u_b)
+    phi, D, _ = basis_at(pts.lam, F.G[pts.elem])
+    U = m.local_values(u, u_b, pts.elem)
+    uq = np.einsum("qkd,qk->qd", phi, U) - pts.uth
+    Dq = np.einsum("qki,qk->qi", D, U) - pts.Dth
+    w, pid = pts.w, pts.pid
+    area = np.bincount(pid, weights=w)
+    v_ref = np.stack([np.bincount(pid, weights=w * uq[:, d]) for d in range(2)], axis=1) / area[:, None]
+    cross = pts.r[:, 0] * uq[:, 1] - pts.r[:, 1] * uq[:, 0]
+    om_ref = np.bincount(pid, weights=w * cross) / np.bincount(pid, weights=w * np.einsum("qd,qd->q", pts.r, pts.r))
+    err_ref = np.bincount(pid, weights=w * np.einsum("qi,qi->q", Dq, Dq))
+    assert np.abs(v - v_ref).max() <= 1e-12 * np.abs(v_ref).max()
+    assert np.abs(omega - om_ref).max() <= 1e-12 * np.abs(om_ref).max()
+    assert np.abs(err - err_ref).max() <= 1e-10 * np.abs(err_ref).max()

@@ -101,31 +101,43 @@ class PenaltyMethod:
         return _Points(**cat)
 
     # -- particle term -----------------------------------------------------
-    def particle_term(self, pts: _Points):
-        """Per touched element: the penalty matrix ``(1/eps) int_{B∩T} D(phi_k):D(phi_l)``
-        (8x8) and load ``(1/eps) int_{B∩T} D(u_theta):D(phi_k)`` (8), from moments.
+    def _moments(self, pts: _Points):
+        """Per (element, particle) group of points: the moments of ``lam`` the particle term and
+        the particle velocities need, and the group's element, particle and first point."""
+        key = pts.elem * (int(pts.pid.max()) + 1) + pts.pid
+        order = np.argsort(key, kind="stable")  # groups of one element are adjacent
+        key = key[order]
+        start = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
+        ng, nq = len(start), len(key)
+        mom = np.empty((ng, 46))
+        g0 = 0
+        while g0 < ng:  # chunks of whole groups, ~50k points: temporaries stay small
+            g1 = max(int(np.searchsorted(start, start[g0] + 50_000)), g0 + 1)
+            p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
+            mom[g0:g1] = np.add.reduceat(self._point_moments(pts, order[p0:p1]), start[g0:g1] - p0, axis=0)
+            g0 = g1
+        first = order[start]
+        return pts.elem[first], pts.pid[first], first, mom
 
-        Every velocity basis gradient is ``sum_j c_kj(lam) G_j`` (``G_j`` the barycentric
-        gradients): ``c = e_a`` for the P1 function of vertex ``a`` and ``c_j = 27 mu_j``
-        for the bubble, ``mu_j = lam_b lam_c`` ({j, b, c} = {0, 1, 2}).  So the element
-        integrals need only ``int 1``, ``int mu_j``, ``int mu_i mu_j``, ``int D(u_theta)`` and
-        ``int mu_j D(u_theta)`` over ``B ∩ T`` -- 25 numbers per point instead of the
-        8x8 products of the strains (``particle_term_pointwise``, equal to round-off).
-        """
-        F = self.fluid
-        if not len(pts.w):
-            z = np.zeros(0, dtype=np.int64)
-            return z, np.zeros((0, N_VEL, N_VEL)), np.zeros((0, N_VEL))
-        order = np.argsort(pts.elem, kind="stable")
-        e_s = pts.elem[order]
-        start = np.concatenate([[0], np.nonzero(np.diff(e_s))[0] + 1])
-        elems = e_s[start]
-        lam, w, Dth = pts.lam[order], pts.w[order], pts.Dth[order]
+    @staticmethod
+    def _point_moments(pts: _Points, idx):
+        """The 46 per-point integrands of ``_moments`` (times the weights) at points ``idx``."""
+        lam, w, Dth, r, uth = pts.lam[idx], pts.w[idx], pts.Dth[idx], pts.r[idx], pts.uth[idx]
         mu = np.stack([lam[:, 1] * lam[:, 2], lam[:, 0] * lam[:, 2], lam[:, 0] * lam[:, 1]], axis=1)
         wmu = w[:, None] * mu
-        per_point = np.concatenate([w[:, None], wmu, (wmu[:, :, None] * mu[:, None, :]).reshape(-1, 9),
-                                    w[:, None] * Dth, (wmu[:, :, None] * Dth[:, None, :]).reshape(-1, 9)], axis=1)
-        mom = np.add.reduceat(per_point, start, axis=0)
+        wl = w[:, None] * lam
+        wb = w * 27.0 * lam[:, 0] * mu[:, 0]
+        cols = [w[:, None], wmu, (wmu[:, :, None] * mu[:, None, :]).reshape(-1, 9),  # 0, 1:4, 4:13
+                w[:, None] * Dth, (wmu[:, :, None] * Dth[:, None, :]).reshape(-1, 9),  # 13:16, 16:25
+                wl, (wl[:, :, None] * lam[:, None, :]).reshape(-1, 9), wb[:, None], wb[:, None] * lam,  # 25:28, 28:37, 37, 38:41
+                w[:, None] * uth, (w * (r[:, 0] * uth[:, 1] - r[:, 1] * uth[:, 0]))[:, None],  # 41:43, 43
+                (w * np.einsum("qd,qd->q", r, r))[:, None], (w * np.einsum("qi,qi->q", Dth, Dth))[:, None]]  # 44, 45
+        return np.concatenate(cols, axis=1)
+
+    def _strain_blocks(self, elems, mom):
+        """``int D(phi_k):D(phi_l)`` (8x8) and ``int D(u_theta):D(phi_k)`` (8) per group, from moments
+        (see ``particle_term``)."""
+        F = self.fluid
         m0, m2, m4 = mom[:, 0], mom[:, 1:4], mom[:, 4:13].reshape(-1, 3, 3)
         e0, e2 = mom[:, 13:16], mom[:, 16:25].reshape(-1, 3, 3)
         ne = len(elems)
@@ -138,11 +150,10 @@ class PenaltyMethod:
         T[:, 3, :, 3, :] = 729.0 * m4
         G = F.G[elems]  # (ne, 3, 2)
         S = np.einsum("ekilj,eip,ejq->eklpq", T, G, G, optimize=True)  # int (grad_p phi_k)(grad_q phi_l)
-        # Fl[k, p, r] = int (grad_p phi_k) D(u_theta)_r
         C = np.zeros((ne, 4, 3, 3))  # int c_ki D(u_theta)_r
         C[:, :3] = np.einsum("ki,er->ekir", eye, e0)
         C[:, 3] = 27.0 * e2
-        Fl = np.einsum("ekir,eip->ekpr", C, G)
+        Fl = np.einsum("ekir,eip->ekpr", C, G)  # int (grad_p phi_k) D(u_theta)_r
         ix, iy = [0, 1, 2, 6], [3, 4, 5, 7]
         M = np.zeros((ne, N_VEL, N_VEL))
         # strains (dot representation): x-component function (g_x, 0, g_y/sqrt2), y: (0, g_y, g_x/sqrt2)
@@ -153,7 +164,28 @@ class PenaltyMethod:
         f = np.zeros((ne, N_VEL))
         f[:, ix] = Fl[:, :, 0, 0] + Fl[:, :, 1, 2] / SQ2
         f[:, iy] = Fl[:, :, 1, 1] + Fl[:, :, 0, 2] / SQ2
-        return elems, M / self.eps, f / self.eps
+        return M, f
+
+    def particle_term(self, pts: _Points):
+        """Per touched element: the penalty matrix ``(1/eps) int_{B∩T} D(phi_k):D(phi_l)``
+        (8x8) and load ``(1/eps) int_{B∩T} D(u_theta):D(phi_k)`` (8), from moments.
+
+        Every velocity basis gradient is ``sum_j c_kj(lam) G_j`` (``G_j`` the barycentric
+        gradients): ``c = e_a`` for the P1 function of vertex ``a`` and ``c_j = 27 mu_j``
+        for the bubble, ``mu_j = lam_b lam_c`` ({j, b, c} = {0, 1, 2}).  So the element
+        integrals need only ``int 1``, ``int mu_j``, ``int mu_i mu_j``, ``int D(u_theta)`` and
+        ``int mu_j D(u_theta)`` over ``B ∩ T`` -- 25 numbers per point instead of the
+        8x8 products of the strains (``particle_term_pointwise``, equal to round-off).
+        Also returns the per-(element, particle) groups for ``particle_velocities``.
+        """
+        if not len(pts.w):
+            z = np.zeros(0, dtype=np.int64)
+            return z, np.zeros((0, N_VEL, N_VEL)), np.zeros((0, N_VEL)), None
+        g_el, g_pid, first, mom = self._moments(pts)
+        Mg, fg = self._strain_blocks(g_el, mom)
+        s = np.concatenate([[0], np.nonzero(np.diff(g_el))[0] + 1])  # groups of one element are adjacent
+        groups = (g_el, g_pid, first, mom, Mg, fg)
+        return g_el[s], np.add.reduceat(Mg, s, axis=0) / self.eps, np.add.reduceat(fg, s, axis=0) / self.eps, groups
 
     def particle_term_pointwise(self, pts: _Points, chunk: int = 100_000):
         """``particle_term`` from the basis functions' strains at every point (the reference
@@ -188,7 +220,7 @@ class PenaltyMethod:
         pts = self.points(particles)
         tm["quadrature"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        elems, M, f = self.particle_term(pts)
+        elems, M, f, groups = self.particle_term(pts)
         et = F.smesh.etype[elems]
         K = F.K_loc[et].copy()
         K[:, :N_VEL, :N_VEL] += M
@@ -223,7 +255,7 @@ class PenaltyMethod:
         if F.constraints.gauge_velocity:
             u -= F.mean_velocity(x, u_b)
         p -= (F.node_mass @ p) / F.smesh.box.area
-        v, omega, err = self.particle_velocities(particles, pts, u, u_b)
+        v, omega, err = self.particle_velocities(particles, pts, u, u_b, groups)
         tm["velocities"] = time.perf_counter() - t0
         return FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
 
@@ -233,11 +265,14 @@ class PenaltyMethod:
         red = F.edofs[elem, :3]
         return np.concatenate([u[red, 0], u[red, 1], u_b[elem]], axis=1)
 
-    def particle_velocities(self, particles: Particles, pts: _Points, u, u_b):
-        """Eqs. (19)-(20) and the constraint error, from the quadrature points.
+    def particle_velocities(self, particles: Particles, pts: _Points, u, u_b, groups=None):
+        """Eqs. (19)-(20) and the constraint error ``int_B |D(u_h - u_theta)|^2`` per particle.
 
-        ``u_h = sum_a lam_a u_a + b u_b`` and ``grad u_h = sum_a u_a G_a + u_b grad b`` with
-        ``b = 27 lam_0 lam_1 lam_2`` evaluated directly (no basis tables).
+        From the groups' moments (``particle_term``): with ``b = 27 lam_0 lam_1 lam_2`` and
+        ``r = sum_c lam_c R_c`` (``R_c`` the vertices relative to the centre),
+        ``int u_h = sum_a u_a int lam_a + u_b int b`` and
+        ``int r x u_h = sum_ca (R_c x u_a) int lam_c lam_a + sum_c (R_c x u_b) int lam_c b``;
+        the error is ``U.M U - 2 U.f + int |D(u_theta)|^2`` with the group's strain blocks.
         """
         F = self.fluid
         n = len(particles)
@@ -246,6 +281,28 @@ class PenaltyMethod:
         err = np.zeros(n)
         if len(pts.w) == 0:
             return v, omega, err
+        if groups is None:
+            groups = self.particle_term(pts)[3]
+        e, pid, first, mom, Mg, fg = groups
+        ua = u[F.edofs[e, :3]]  # (g, 3, 2)
+        ub = u_b[e]  # (g, 2)
+        m1, m11 = mom[:, 25:28], mom[:, 28:37].reshape(-1, 3, 3)
+        mb, mbl = mom[:, 37], mom[:, 38:41]
+        Iu = np.einsum("ga,gad->gd", m1, ua) + mb[:, None] * ub - mom[:, 41:43]
+        x0 = np.einsum("ga,gad->gd", pts.lam[first], F.V[e])
+        Rc = F.V[e] - (x0 - pts.r[first])[:, None, :]  # (g, 3, 2) vertices relative to the image centre
+        cr = lambda A, B: A[..., 0] * B[..., 1] - A[..., 1] * B[..., 0]  # noqa: E731
+        Ir = (np.einsum("gca,gca->g", m11, cr(Rc[:, :, None, :], ua[:, None, :, :]))
+              + np.einsum("gc,gc->g", mbl, cr(Rc, ub[:, None, :])) - mom[:, 43])
+        U = np.concatenate([ua[:, :, 0], ua[:, :, 1], ub], axis=1)  # the 8 local velocity DOFs
+        Ie = np.einsum("gk,gkl,gl->g", U, Mg, U) - 2 * np.einsum("gk,gk->g", U, fg) + mom[:, 45]
+        area = np.bincount(pid, weights=mom[:, 0], minlength=n)
+        J = np.bincount(pid, weights=mom[:, 44], minlength=n)
+        for d in range(2):
+            v[:, d] = np.bincount(pid, weights=Iu[:, d], minlength=n) / area
+        omega = np.bincount(pid, weights=Ir, minlength=n) / J
+        err = np.maximum(np.bincount(pid, weights=Ie, minlength=n), 0.0)
+        return v, omega, err
         e, lam = pts.elem, pts.lam
         red = F.edofs[:, :3]
         G = F.G[e]  # (nq, 3, 2)
