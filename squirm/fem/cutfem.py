@@ -293,7 +293,7 @@ class CutFEMMethod:
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
     # -- solve -------------------------------------------------------------
-    def _constraints(self, particles, inside, cut):
+    def _constraints(self, inside, cut):
         """Fixed DOFs and values: walls, DOFs of inactive elements, gauge pins at active nodes."""
         F = self.fluid
         active_el = np.ones(F.smesh.n_elements, dtype=bool)
@@ -389,7 +389,7 @@ class CutFEMMethod:
         g = np.concatenate([F.edofs[el], nf + 3 * owner[:, None] + np.arange(3)[None, :]], axis=1)
         b = np.bincount(g.ravel(), weights=f.ravel(), minlength=N).astype(float)
         ghost_fid = self._ghost_faces(cut, inside)
-        active_el, act_node, fixed, fixed_vals = self._constraints(particles, inside, cut)
+        active_el, act_node, fixed, fixed_vals = self._constraints(inside, cut)
         cutq.active = np.nonzero(active_el)[0]
         full_b = b.copy()
         A, b, full_A = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
