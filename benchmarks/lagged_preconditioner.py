@@ -5,8 +5,9 @@ cut-FEM matrices of a few steps of a dense suspension, then solve step ``k``'s
 system with right-preconditioned GMRES (no restart, true residual), the
 preconditioner being PARDISO's factorisation of step 0.  Also counts the DOFs
 that switch between active (fluid) and inactive (identity rows) from step 0 to
-step 1.  Measured: 60 iterations leave a residual of 5e-2 already at step 1
-(grid 100, 38 particles of R = 0.05, 30 %): every switched DOF is an outlier.
+step 1.  Measured (2026-12-12, grid 100, 38 particles of R = 0.05, 30 %): 385 DOFs
+switch, and 60 iterations leave a true residual of 3.1e-2 at step 1 and 0.66 at
+step 2 -- every switched DOF is an outlier eigenvalue.
 Usage: ``python benchmarks/lagged_preconditioner.py [--grid 100] [--n 38] [--radius 0.05] [--steps 4]``.
 """
 

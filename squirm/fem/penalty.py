@@ -175,7 +175,8 @@ class PenaltyMethod:
         for the bubble, ``mu_j = lam_b lam_c`` ({j, b, c} = {0, 1, 2}).  So the element
         integrals need only ``int 1``, ``int mu_j``, ``int mu_i mu_j``, ``int D(u_theta)`` and
         ``int mu_j D(u_theta)`` over ``B ∩ T`` -- 25 numbers per point instead of the
-        8x8 products of the strains (``particle_term_pointwise``, equal to round-off).
+        8x8 products of the strains (``particle_term_pointwise``, equal to round-off);
+        ``_moments`` accumulates 21 more in the same pass for ``particle_velocities``.
         Also returns the per-(element, particle) groups for ``particle_velocities``.
         """
         if not len(pts.w):
