@@ -237,7 +237,7 @@ def run_wall(
     _execute(wall(common, distance, theta), out_path, overwrite, quiet, interaction_summary)
 
 
-@scene_command("suspension", grid=350, radius=0.015)
+@scene_command("suspension", grid=350, radius=0.0195)
 def run_suspension(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
@@ -246,7 +246,11 @@ def run_suspension(
     init: InitOpt = None,
     passive: PassiveOpt = False,
 ):
-    """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7); paper defaults grid 350, R 0.015."""
+    """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7); paper defaults grid 350, R 0.0195.
+
+    The paper's §6.3 gives no radius, but 100 squirmers at 12 % and 300 at 36 % fix it:
+    R = sqrt(0.36 / (300 pi)) = 0.0195 (the rheometer's R = 0.015 of §7 would give 7 % and 21 %).
+    """
     from .runner import suspension_summary
 
     _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet, suspension_summary)

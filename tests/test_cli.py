@@ -67,3 +67,21 @@ def test_unwritable_output_fails_before_any_work(tmp_path, capsys):
     rc = main(["run", "single", "--grid", "40", "--radius", "0.1", "--out", str(blocker / "sub" / "x.h5")])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "--out" in err and len(err.splitlines()) == 1
+
+
+def test_suspension_defaults_give_the_papers_area_fractions():
+    """Paper §6.3: 100 squirmers are 12 % and 300 are 36 % of the unit box, which fixes
+    the default radius (the paper gives none there).  The paper rounds to whole percents,
+    so N pi R^2 must match to half a percentage point; R = 0.015 (§7) gives 7 % and 21 %."""
+    import math
+
+    import typer
+
+    from squirm.cli import app
+
+    cmd = typer.main.get_command(app).commands["run"].commands["suspension"]
+    R = next(p.default for p in cmd.params if p.name == "radius")
+    grid = next(p.default for p in cmd.params if p.name == "grid")
+    assert grid == 350
+    for n, phi in ((100, 0.12), (300, 0.36)):
+        assert n * math.pi * R**2 == pytest.approx(phi, abs=5e-3)
