@@ -47,7 +47,7 @@ def row(path: Path):
     R = float(p["radius"])
     return {"file": str(path), "fraction": p["area_fraction"], "n": p["n_particles"], "grid": p["grid"], "R": R,
             "method": p["method"], "seed": p["seed"], "t_end": float(t[-1]), "C_at": at, "tau": tau,
-            "tau_kind": kind, "tau_R_over_U": tau / (R / (0.5 * p["alpha"])), "C_end": float(C[-1]),
+            "tau_kind": kind, "tau_R_over_U": tau * 0.5 * p["alpha"] / R, "C_end": float(C[-1]),
             "C_end_se": float(C_se[-1])}, (p["area_fraction"], p["n_particles"], t, C)
 
 
