@@ -96,7 +96,7 @@ def _finite(option: str, value) -> None:
 # Speed error of a centred squirmer (R = 0.05, biperiodic unit box) at 3, 4, 5 cells per
 # diameter, measured with `squirm convergence --case single` (README 'Accuracy').
 COARSE_SPEED_ERROR = {
-    ("cutfem", "p2"): {3: "+2.1%", 4: "+1.3%", 5: "+0.6%"},
+    ("cutfem", "p2"): {3: "+3.2%", 4: "+2.0%", 5: "+0.8%"},  # element-wise gamma_N (README "Dense suspensions")
     ("cutfem", "mini"): {3: "+20%", 4: "+11%", 5: "+11%"},
     ("penalty", "mini"): {3: "+149%", 4: "+49%", 5: "+103%"},
     ("lagrange", "mini"): {3: "+92%", 4: "+44%", 5: "+45%"},

@@ -100,7 +100,7 @@ def test_particle_three_cells_across_warns_and_its_error_is_as_stated():
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always")
         single(c)
-    assert any("3.0 cells" in str(x.message) and "+2.1%" in str(x.message) for x in w)
+    assert any("3.0 cells" in str(x.message) and "+3.2%" in str(x.message) for x in w)
     s = build_method(Box(), c).solve(one(R=0.05))
     err = (s.v[0, 0] - reference_speed(0.05, 1.0, "periodic")) / reference_speed(0.05, 1.0, "periodic")
-    assert 0.015 < err < 0.025  # the warning's +2.1 % (measured +2.05 %)
+    assert 0.027 < err < 0.037  # the warning's +3.2 % (measured +3.16 %)

@@ -62,25 +62,54 @@ class CutMoments:
     active: np.ndarray | None = None
 
 
+@dataclass
+class CutSystem:
+    """One configuration's constrained system ``A x = b`` (fixed DOFs as identity rows), the
+    unconstrained ``full_A, full_b`` (wall reactions) and the geometry the post-processing uses."""
+
+    A: sp.csr_matrix
+    b: np.ndarray
+    full_A: sp.csr_matrix
+    full_b: np.ndarray
+    fixed: np.ndarray
+    disks: list
+    inside: np.ndarray
+    cut: np.ndarray
+    cutq: CutMoments
+    act_node: np.ndarray
+    tm: dict
+
+
 class CutFEMMethod:
     """Nitsche cut-FEM solver (see module docstring)."""
 
     name = "cutfem"
 
-    # Nitsche and ghost-penalty parameters (gamma_n, gamma_u, gamma_p), chosen by measurement
-    # (README "Accuracy"): for P2, ghost penalties of 0.1 stiffen the narrow gap of a close
-    # pair by 2-3 %, 0.01 leaves it converged to 0.05 % at R/dx = 5; the mini element needs
-    # gamma_u = 0.1 to stay stable on small cuts.
+    # Nitsche and ghost-penalty parameters (gamma_n, gamma_u, gamma_p) and the element-wise
+    # factor gamma_local (``_gamma``), chosen by measurement (README "Dense suspensions",
+    # benchmarks/dense_accuracy.py).  P2: the symmetric form is coercive only if the Nitsche
+    # parameter beats the inverse constant of the cut elements.  A constant gamma_N = 20 with
+    # ghost penalties of 0.01 left the velocity block of a 30 % suspension with 70-130
+    # negative eigenvalues, and particles whose cut elements carried one near zero got
+    # rotations tens of percent off.  Raising the ghost penalties instead costs accuracy (0.1:
+    # +2.3 % on the 2.5 R pair at R/dx = 5, up to 16 % on dense rotations; gamma_p = 0.1 or
+    # 0.001 is worse than 0.01); a constant gamma_N = 320 is coercive but doubles the
+    # isolated errors at R/dx = 5; gamma_T = max(20, 2 lambda_T) is coercive by construction
+    # and keeps 20 where the cut allows it.  The mini element needs gamma_u = 0.1 to stay
+    # stable on small cuts (not re-examined; it keeps a constant gamma_N).
     DEFAULTS = {"p2": (20.0, 0.01, 0.01), "mini": (20.0, 0.1, 0.1)}
+    LOCAL = {"p2": 2.0}
+    GAMMA_MAX = 1e4  # slivers (lambda_T > 5e3): there the ghost penalty, not Nitsche, controls the element
 
     def __init__(self, fluid: FluidOperator, gamma_n: float | None = None, gamma_u: float | None = None,
                  gamma_p: float | None = None, m: int = 4, n_gauss: int = 3, solver: str = "auto",
-                 bubble_stab: bool = True):
+                 bubble_stab: bool = True, gamma_local: float | None = None):
         self.fluid = fluid
         d = self.DEFAULTS[fluid.element]
         self.gamma_n = d[0] if gamma_n is None else gamma_n
         self.gamma_u = d[1] if gamma_u is None else gamma_u
         self.gamma_p = d[2] if gamma_p is None else gamma_p
+        self.gamma_local = gamma_local if gamma_local is not None else self.LOCAL.get(fluid.element)
         self.m, self.n_gauss = m, n_gauss
         self.bubble_stab = bubble_stab
         self.h = fluid.smesh.dx
@@ -177,12 +206,13 @@ class CutFEMMethod:
         K[np.searchsorted(cut, el)] -= local_saddle(A, B)
         return K
 
-    def _nitsche(self, particles: Particles, arcs):
+    def _nitsche(self, particles: Particles, arcs, Kcut=None, cut=None):
         """Interface terms as local matrices, one per (cut element, particle).
 
         Local DOFs ``[velocity (12 P2 or 6 P1), pressure (3), V_i (3)]``; returns the
         elements ``el``, their particles ``owner``, the matrices ``M`` (k, nl, nl) and
-        the loads ``f`` (k, nl) of the module docstring's interface terms.
+        the loads ``f`` (k, nl) of the module docstring's interface terms, with the
+        Nitsche parameter of ``_gamma`` (``Kcut``, ``cut``: the cut elements' fluid parts).
         """
         F = self.fluid
         kv = len(self.vel_loc)
@@ -199,21 +229,75 @@ class CutFEMMethod:
         pts = [cat(k)[order] for k in ("elem", "lam", "w", "phi", "r", "normal")] + [owner[order]]
         start = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
         ng, nq = len(start), len(key)
-        M = np.empty((ng, nl, nl))
-        f = np.empty((ng, nl))
+        Mp, M = np.empty((ng, nl, nl)), np.empty((ng, nl, nl))  # penalty part (per unit gamma_N), the rest
+        fp, f = np.empty((ng, nl)), np.empty((ng, nl))
+        Gb = np.empty((ng, kv, kv))
         G = 256  # groups per chunk (~3000 points): arrays that stay in cache, not GBs of temporaries
         for g0 in range(0, ng, G):
             g1 = min(g0 + G, ng)
             p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
-            Mq, fq = self._nitsche_points(particles, *(x[p0:p1] for x in pts))
-            M[g0:g1] = np.add.reduceat(Mq, start[g0:g1] - p0, axis=0)
-            f[g0:g1] = np.add.reduceat(fq, start[g0:g1] - p0, axis=0)
-        return pts[0][start], pts[-1][start], M, f
+            parts = self._nitsche_points(particles, *(x[p0:p1] for x in pts))
+            for out, q in zip((Mp, M, fp, f, Gb), parts):
+                out[g0:g1] = np.add.reduceat(q, start[g0:g1] - p0, axis=0)
+        el = pts[0][start]
+        gamma = self._gamma(el, Gb, Kcut, cut)
+        M += gamma[:, None, None] * Mp
+        f += gamma[:, None] * fp
+        return el, pts[-1][start], M, f
+
+    def _gamma(self, el, Gb, Kcut, cut):
+        """The Nitsche parameter of each (element, particle) group.
+
+        ``gamma_local = None``: ``gamma_n`` everywhere.  Otherwise
+        ``gamma_T = max(gamma_n, gamma_local * lambda_T)`` (at most ``GAMMA_MAX``) with
+        ``lambda_T`` the largest eigenvalue of
+        ``2 h ||D(v) n||^2_{Gamma ∩ T} <= lambda_T ||D(v)||^2_{T ∩ Omega_f}`` over the P2 fields
+        of ``T`` (modulo rigid motions, which both sides annihilate; all particles cutting ``T``
+        together).  Young's inequality with weight ``delta`` bounds the element's Nitsche terms
+        from below by ``mu (2 - delta lambda_T) |D v|^2 + (mu/h) (gamma_T - 2/delta) |v - U|^2``,
+        positive for some ``delta`` iff ``gamma_T > lambda_T``: ``gamma_local = 2`` is coercive
+        with a factor-2 margin whatever the cut and the ghost penalty (the parameter chosen
+        from a local eigenvalue problem, as in Embar, Dolbow & Harari 2010, IJNME 83:877).
+        """
+        ng = len(el)
+        if self.gamma_local is None or not ng:
+            return np.full(ng, self.gamma_n)
+        lam_T, inv = self._inverse_constants(el, Gb, Kcut, cut)
+        return np.clip(self.gamma_local * lam_T, self.gamma_n, self.GAMMA_MAX)[inv]
+
+    def _inverse_constants(self, el, Gb, Kcut, cut):
+        """``lambda_T`` of ``_gamma`` for the distinct elements of the groups ``el`` and, per
+        group, the index of its element: the boundary matrices ``Gb`` of the groups summed per
+        element, against the element's fluid energy (the velocity block of ``Kcut``)."""
+        kv = len(self.vel_loc)
+        mu = self.fluid.mu
+        pos = np.searchsorted(cut, el)  # each group's cut element
+        ue, inv = np.unique(pos, return_inverse=True)
+        GT = np.zeros((len(ue), kv, kv))
+        np.add.at(GT, inv, Gb)  # all particles cutting the element share its fluid energy
+        E = Kcut[ue][:, :kv, :kv] / (2 * mu)
+        Rm = self._rigid_modes()[self.fluid.smesh.etype[cut[ue]]]
+        s = np.abs(np.trace(E, axis1=1, axis2=2)) / kv
+        d, Q = np.linalg.eigh(E + s[:, None, None] * (Rm @ Rm.transpose(0, 2, 1)))
+        d = np.maximum(d, 1e-12 * d[:, -1:])  # round-off of int_T - int_{T∩B_h} on tiny fluid parts
+        W = Q / np.sqrt(d)[:, None, :]
+        return np.linalg.eigvalsh(W.transpose(0, 2, 1) @ GT @ W)[:, -1], inv
+
+    def _rigid_modes(self):
+        """Orthonormal bases (n_types, kv, 3) of the rigid motions of each element type: the kernel
+        of the whole element's viscous matrix."""
+        if getattr(self, "_rigid", None) is None:
+            kv = len(self.vel_loc)
+            K = self.fluid.K_loc[:, :kv, :kv]
+            self._rigid = np.linalg.eigh(K)[1][:, :, :3]
+        return self._rigid
 
     def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner):
-        """The interface terms' integrands times the weights, per point: (nq, nl, nl) and (nq, nl)."""
+        """The interface terms' integrands times the weights, per point: the penalty matrix per
+        unit ``gamma_N`` and the rest (nq, nl, nl), the same split of the load (nq, nl), and the
+        boundary matrix ``2 h (D(phi) n).(D(phi) n)`` of the velocity DOFs (nq, kv, kv)."""
         F = self.fluid
-        mu, h, gN = F.mu, self.h, self.gamma_n
+        mu, h = F.mu, self.h
         kv = len(self.vel_loc)
         nl = kv + 6
         phi, D, _ = self.basis_at(lam, F.G[elem])
@@ -233,15 +317,19 @@ class CutFEMMethod:
         T[:, kv + 5, 1] = -r[:, 0]
         Tt = T.transpose(0, 2, 1)
         ST = S @ Tt  # batched matmul (BLAS), several times faster than the equivalent einsum
-        M = (gN * mu / h) * (T @ Tt) - ST - ST.transpose(0, 2, 1)
-        M *= w[:, None, None]
+        wq = w[:, None, None]
+        Mp = (mu / h) * (T @ Tt) * wq
+        M = -(ST + ST.transpose(0, 2, 1)) * wq
+        Sv = S[:, :kv]
+        Gb = (h / (2 * mu**2)) * (Sv @ Sv.transpose(0, 2, 1)) * wq
         # the slip at the radial projection, made tangential to the discrete interface
         # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
         us = slip(ang, particles.theta[owner], particles.alpha[owner])
         tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
         us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
-        f = (-np.einsum("qki,qi->qk", S, us) + (gN * mu / h) * np.einsum("qki,qi->qk", T, us)) * w[:, None]
-        return M, f
+        fp = (mu / h) * np.einsum("qki,qi->qk", T, us) * w[:, None]
+        f = -np.einsum("qki,qi->qk", S, us) * w[:, None]
+        return Mp, M, fp, f, Gb
 
     def face_stencils(self):
         """The ghost penalties' stencils: ``[(nodes (n_faces, k), DOF offsets), ...]``
@@ -360,7 +448,8 @@ class CutFEMMethod:
         b[fixed] = fixed_vals
         return A, b, full_A
 
-    def solve(self, particles: Particles) -> FlowSolution:
+    def assemble(self, particles: Particles) -> "CutSystem":
+        """The constrained system of configuration ``particles`` and what its post-processing needs."""
         F = self.fluid
         tm = {}
         t0 = time.perf_counter()
@@ -379,7 +468,7 @@ class CutFEMMethod:
             Ccut = Kcut[:, R_IDX[:, None], R_IDX]  # no bubble on cut elements ...
             if self.bubble_stab:  # ... but the pressure stabilisation its condensation gives on the whole element
                 Ccut = Ccut + (F.C_loc[et[cut]] - F.K_loc[et[cut]][:, R_IDX[:, None], R_IDX])
-        nit = self._nitsche(particles, arcs)
+        nit = self._nitsche(particles, arcs, Kcut, cut)
         el, owner, M, f = nit
         kv = len(self.vel_loc) + 3
         elems = np.concatenate([inside, cut])
@@ -394,6 +483,51 @@ class CutFEMMethod:
         full_b = b.copy()
         A, b, full_A = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
         tm["assembly"] = time.perf_counter() - t0
+        return CutSystem(A, b, full_A, full_b, fixed, disks, inside, cut, cutq, act_node, tm)
+
+    def nitsche_negative_eigenvalues(self, particles: Particles) -> int:
+        """Number of negative eigenvalues of the velocity block (fluid velocities and the rigid
+        ``V_i``, free DOFs) of the assembled system: 0 when the discrete Nitsche form is coercive.
+
+        The symmetric Nitsche form ``2 mu |D u|^2 - 2 <2 mu D(u) n, u - U> + gamma_N mu/h |u - U|^2
+        + ghost`` is positive only if ``gamma_N`` beats the inverse constant of the cut elements,
+        which the ghost penalty bounds (README "Dense suspensions").  Counted from the inertia of
+        an LDL^T factorisation (PARDISO, Sylvester's law of inertia); needs MKL."""
+        from pypardiso.pardiso_wrapper import PyPardisoSolver
+
+        F = self.fluid
+        S = self.assemble(particles)
+        nv, nf = F.nv, F.n_dof
+        keep = np.ones(S.A.shape[0], dtype=bool)
+        keep[S.fixed] = False
+        keep[2 * nv:nf] = False  # pressure
+        idx = np.nonzero(keep)[0]
+        Au = sp.triu(S.A[idx][:, idx]).tocsr()
+        ps = PyPardisoSolver(mtype=-2)
+        ps.set_iparm(1, 1)
+        ps.set_iparm(2, 3)
+        ps.set_iparm(10, 13)
+        ps.set_iparm(11, 0)  # no scaling and no matching: plain Bunch-Kaufman LDL^T, exact inertia
+        ps.set_iparm(13, 0)
+        ps.set_phase(12)
+        ps._call_pardiso(Au, np.zeros((len(idx), 1)))
+        neg, perturbed = int(ps.iparm[22]), int(ps.iparm[13])
+        ps.free_memory(everything=True)
+        if perturbed:  # pragma: no cover - a singular block: its inertia is not trustworthy
+            raise RuntimeError(f"{perturbed} perturbed pivots in the velocity block")
+        return neg
+
+    def solve(self, particles: Particles) -> FlowSolution:
+        """The flow and the rigid velocities of configuration ``particles`` (module docstring)."""
+        F = self.fluid
+        n = len(particles)
+        nf = F.n_dof
+        N = nf + 3 * n
+        S = self.assemble(particles)
+        A, b, full_A, full_b = S.A, S.b, S.full_A, S.full_b
+        disks, inside, cut, cutq, act_node, tm = S.disks, S.inside, S.cut, S.cutq, S.act_node, S.tm
+        et = F.smesh.etype
+        elems = np.concatenate([inside, cut])
 
         t0 = time.perf_counter()
         if (self.solver is None or self._pattern is None or not (

@@ -1,0 +1,151 @@
+"""Per-particle accuracy of cut-FEM in dense suspensions (JSON on stdout).
+
+Configurations (biperiodic unit box, ``alpha = 1``): ``--seeds`` random placements of
+``--n`` disks of radius ``--R`` with every gap ``>= --margin`` (the paper's 30 %: 38
+disks of R = 0.05), plus every configuration of a short stepped run from the first of
+them (``--stepped`` steps with contacts, ``dt`` moving a free swimmer 0.1 cell of the
+first working grid per step).  Each is solved at the working ``--grids`` and at
+``--ref-grid``; the reference is the same method at ``--ref-grid`` with the
+parameters ``--ref-gamma`` (coercive there: its velocity block is checked).
+
+Per configuration and grid: ``max_i |v_i - v_i^ref| / mean_i |v_i^ref|`` and
+``max_i |omega_i - omega_i^ref| / mean_i |omega_i^ref|`` (the worst particle, not a
+mean), the worst particle and its nearest gap in cells, and the number of negative
+eigenvalues of the velocity block (``nitsche_negative_eigenvalues``: 0 when the
+discrete Nitsche form is coercive), also at half the Nitsche parameters (the safety
+margin of the choice).
+
+Usage::
+
+    python benchmarks/dense_accuracy.py --grids 50,60,100,150 --ref-grid 300
+    python benchmarks/dense_accuracy.py --gamma 20,0.01,0.01,0    # the parameters before the fix
+    python benchmarks/dense_accuracy.py --gamma 320,0.01,0.01,0   # a constant gamma_N large enough
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from squirm import __version__
+from squirm.contact import Contacts
+from squirm.fem.cutfem import CutFEMMethod
+from squirm.fem.fluid import FluidOperator
+from squirm.fem.mesh import structured_mesh
+from squirm.geometry import Box, Particles
+from squirm.placement import random_placement
+from squirm.stepper import Simulation, min_gap
+
+BOX = Box()
+
+
+DEFAULT = (*CutFEMMethod.DEFAULTS["p2"], CutFEMMethod.LOCAL.get("p2", 0.0))
+
+
+def method(grid: int, gamma=DEFAULT) -> CutFEMMethod:
+    """P2 cut-FEM with ``gamma = (gamma_N, gamma_u, gamma_p, gamma_local)``; ``gamma_local = 0``:
+    the constant ``gamma_N`` on every cut element."""
+    gn, gu, gp, gl = (*gamma, 0.0)[:4] if len(gamma) == 3 else gamma
+    F = FluidOperator(structured_mesh(BOX, grid), element="p2")
+    m = CutFEMMethod(F, gamma_n=gn, gamma_u=gu, gamma_p=gp)
+    m.gamma_local = gl if gl > 0 else None
+    return m
+
+
+def random_config(seed: int, n: int, R: float, margin: float) -> Particles:
+    rng = np.random.default_rng(seed)
+    x = random_placement(BOX, n, R, margin, rng)
+    return Particles(x, rng.uniform(0, 2 * np.pi, n), 1.0, R)
+
+
+def stepped_configs(P0: Particles, m: CutFEMMethod, steps: int, margin: float) -> list[Particles]:
+    """Configurations 0..steps of a run with contacts, moving 0.1 cell per step."""
+    dt = 0.1 * m.fluid.smesh.dx / 0.5
+    sim = Simulation(BOX, P0.copy(), m, dt, project=Contacts(margin))
+    out = [P0.copy()]
+    for _ in range(steps):
+        sim.step()
+        out.append(sim.particles.copy())
+    return out
+
+
+def nearest_gaps(P: Particles) -> np.ndarray:
+    d = BOX.minimum_image(P.x[None, :, :] - P.x[:, None, :])
+    g = np.hypot(d[..., 0], d[..., 1]) - 2 * P.R
+    np.fill_diagonal(g, np.inf)
+    return g.min(axis=1)
+
+
+def errors(s, ref) -> dict:
+    dv = np.linalg.norm(s.v - ref.v, axis=1) / np.linalg.norm(ref.v, axis=1).mean()
+    dw = np.abs(s.omega - ref.omega) / np.abs(ref.omega).mean()
+    return {"max_dv": float(dv.max()), "worst_v": int(dv.argmax()), "max_dw": float(dw.max()),
+            "worst_w": int(dw.argmax())}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--R", type=float, default=0.05)
+    ap.add_argument("--n", type=int, default=38, help="disks per configuration (38 of R = 0.05: 30 %%)")
+    ap.add_argument("--margin", type=float, default=np.sqrt(2) / 100, help="smallest gap at placement and contact")
+    ap.add_argument("--seeds", default="1,2,3,4,5,6")
+    ap.add_argument("--stepped", type=int, default=4, help="steps of the stepped run (0: none)")
+    ap.add_argument("--grids", default="50,60,100,150")
+    ap.add_argument("--ref-grid", type=int, default=300)
+    ap.add_argument("--gamma", default=None, help="gamma_N,gamma_u,gamma_p[,gamma_local] (default: the method's; "
+                    "gamma_local 0: a constant gamma_N)")
+    ap.add_argument("--ref-gamma", default=None, help="the reference's parameters (default: --gamma)")
+    ap.add_argument("--no-inertia", action="store_true", help="skip the coercivity count")
+    a = ap.parse_args()
+    gamma = tuple(float(v) for v in a.gamma.split(",")) if a.gamma else DEFAULT
+    ref_gamma = tuple(float(v) for v in a.ref_gamma.split(",")) if a.ref_gamma else gamma
+    grids = [int(g) for g in a.grids.split(",")]
+    seeds = [int(s) for s in a.seeds.split(",")]
+    configs = [(f"random seed {s}", random_config(s, a.n, a.R, a.margin)) for s in seeds]
+    if a.stepped:
+        steps = stepped_configs(configs[0][1], method(grids[0] if len(grids) == 1 else grids[-2], gamma),
+                                a.stepped, a.margin)
+        configs += [(f"seed {seeds[0]} step {k}", P) for k, P in enumerate(steps) if k > 0]
+    working = {g: method(g, gamma) for g in grids}
+    half = {g: method(g, (gamma[0] / 2, gamma[1], gamma[2], (gamma[3] if len(gamma) > 3 else 0.0) / 2)) for g in grids}
+    ref_m = method(a.ref_grid, ref_gamma)
+    rows = []
+    for name, P in configs:
+        t0 = time.perf_counter()
+        ref = ref_m.solve(P)
+        row = {"config": name, "n": len(P), "area_fraction": len(P) * np.pi * P.R**2, "ref_grid": a.ref_grid,
+               "ref_s": time.perf_counter() - t0, "min_gap": min_gap(BOX, P),
+               "mean_speed": float(np.linalg.norm(ref.v, axis=1).mean()),
+               "mean_abs_omega": float(np.abs(ref.omega).mean()), "grids": {}}
+        if not a.no_inertia:
+            row["ref_negative_eigenvalues"] = ref_m.nitsche_negative_eigenvalues(P)
+        gaps = nearest_gaps(P)
+        for g in grids:
+            s = working[g].solve(P)
+            e = errors(s, ref)
+            e["R_over_dx"] = P.R * g
+            e["worst_w_nearest_gap_cells"] = float(gaps[e["worst_w"]] * g)
+            if not a.no_inertia:
+                e["negative_eigenvalues"] = working[g].nitsche_negative_eigenvalues(P)
+                e["negative_eigenvalues_at_half_gamma_N"] = half[g].nitsche_negative_eigenvalues(P)
+            row["grids"][str(g)] = e
+        rows.append(row)
+        print(json.dumps({"progress": name, **{g: (round(e["max_dv"], 4), round(e["max_dw"], 4))
+                                               for g, e in row["grids"].items()}}), flush=True)
+    summary = {}
+    for g in grids:
+        es = [r["grids"][str(g)] for r in rows]
+        summary[str(g)] = {"R_over_dx": a.R * g, "max_dv": max(e["max_dv"] for e in es),
+                           "max_dw": max(e["max_dw"] for e in es),
+                           "configs_with_negative_eigenvalues": sum(e.get("negative_eigenvalues", 0) > 0 for e in es),
+                           "configs_with_negative_eigenvalues_at_half_gamma_N":
+                               sum(e.get("negative_eigenvalues_at_half_gamma_N", 0) > 0 for e in es)}
+    print(json.dumps({"benchmark": "dense_accuracy", "version": __version__, "R": a.R, "margin": a.margin,
+                      "gamma": gamma, "ref_gamma": ref_gamma, "configs": rows, "summary": summary}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
