@@ -64,14 +64,14 @@ def test_passive_particle_in_fluid_at_rest_stays_at_rest(m100):
 def test_isolated_speed_within_one_percent_and_no_transverse_velocity(m100):
     s = m100.solve(one(R=R))
     speed, trans = body_frame(s.v[0], 0.0)
-    assert abs(speed - EXACT) / EXACT < 0.01  # goal; measured 0.075 %
-    assert abs(trans) / speed < 0.005  # goal; measured 0.004 %
+    assert abs(speed - EXACT) / EXACT < 0.01  # goal; measured 0.041 %
+    assert abs(trans) / speed < 0.005  # goal; measured 0.0042 %
 
 
 def test_speed_converges_at_least_first_order():
     e50 = abs(body_frame(cutfem(50).solve(one(R=R)).v[0], 0)[0] - EXACT)
     e100 = abs(body_frame(cutfem(100).solve(one(R=R)).v[0], 0)[0] - EXACT)
-    assert np.log2(e50 / e100) > 1.0  # measured 3.5
+    assert np.log2(e50 / e100) > 1.0  # measured 4.2
 
 
 def test_isotropy_to_half_a_percent(m100):
