@@ -19,8 +19,9 @@ FORMATS = (".mp4", ".gif")
 
 
 def animate(path: str | Path, out: str | Path, fps: int = 10, every: int = 1,
-            progress: Callable[[int, int], None] | None = None) -> int:
-    """Write the movie of the run in ``path`` to ``out``; returns the number of frames."""
+            progress: Callable[[int, int], None] | None = None, data: dict | None = None) -> int:
+    """Write the movie of the run in ``path`` (or its ``data``, already read) to ``out``;
+    returns the number of frames."""
     import matplotlib.animation as manim
     import matplotlib.pyplot as plt
     import matplotlib.tri as mtri
@@ -28,7 +29,7 @@ def animate(path: str | Path, out: str | Path, fps: int = 10, every: int = 1,
     from matplotlib.patches import Circle
 
     out = Path(out)
-    d = read(path)
+    d = read(path) if data is None else data
     pos, ori = d["position"], d["orientation"]
     frames = list(range(0, len(pos["step"]), every))
     if not frames:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextvars
 import functools
 import inspect
 import math
@@ -57,6 +58,7 @@ InitOpt = Annotated[Optional[Path], typer.Option(help="CSV file, one particle pe
 PassiveOpt = Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")]
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of options (keys as the option names, e.g. t-end = 8.0); the command line wins over it.")]
 ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
+Check = Annotated[bool, typer.Option("--check", help="Check every option and input file, build the scene, and stop before any work (no output file).")]
 
 # name -> (annotation, default); defaults may be overridden per scene
 COMMON_OPTIONS = {
@@ -65,9 +67,10 @@ COMMON_OPTIONS = {
     "t_end": (TEnd, None), "seed": (Seed, 0), "out_path": (Out, None), "overwrite": (Overwrite, False),
     "quiet": (Quiet, False), "mesh": (MeshOpt, "diagonal"), "cut_rule": (CutRule, "subcell"),
     "subcells": (Subcells, 4), "solver": (Solver, "auto"), "save_fields": (SaveFields, 0),
-    "contact": (ContactOpt, "osqp"), "integrator": (IntegratorOpt, "euler"),
+    "contact": (ContactOpt, "osqp"), "integrator": (IntegratorOpt, "euler"), "check": (Check, False),
 }
 OUTPUT_KEYS = ("out_path", "overwrite", "quiet")
+_CHECK_ONLY = contextvars.ContextVar("check_only", default=False)
 
 
 def scene_command(name: str, exclusive: tuple = (), **defaults):
@@ -101,8 +104,12 @@ def scene_command(name: str, exclusive: tuple = (), **defaults):
                     raise InputError(f"--{b.replace('_', '-')}", f"give --{a.replace('_', '-')} or "
                                      f"--{b.replace('_', '-')}, not both")
             out_kw = {k: kw.pop(k) for k in OUTPUT_KEYS}
-            common = Common(**{k: kw.pop(k) for k in list(kw) if k in COMMON_OPTIONS})
-            return fn(common=common, **out_kw, **kw)
+            token = _CHECK_ONLY.set(kw.pop("check"))
+            try:
+                common = Common(**{k: kw.pop(k) for k in list(kw) if k in COMMON_OPTIONS})
+                return fn(common=common, **out_kw, **kw)
+            finally:
+                _CHECK_ONLY.reset(token)
 
         ctx_param = inspect.Parameter("ctx", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=typer.Context)
         cfg = inspect.Parameter("config", inspect.Parameter.KEYWORD_ONLY, default=None, annotation=ConfigOpt)
@@ -153,6 +160,11 @@ def _execute(scene, out_path, overwrite, quiet, summary):
     from .stepper import DivergenceError
 
     path = output_path(out_path, overwrite)
+    if _CHECK_ONLY.get():
+        if not quiet:
+            out.print(f"ok: {scene.name}, {len(scene.particles)} particles, grid {scene.common.grid}, "
+                      f"{scene.common.n_steps()} steps -> {path}", markup=False)
+        return
     try:
         res = run_scene(scene, path, quiet=quiet, console=err)
     except DivergenceError as e:
@@ -429,8 +441,12 @@ def plot_cmd(
         raise InputError("--kind", f"must be one of {', '.join(KINDS)} (got {kind!r})")
     if fmt not in ("png", "pdf"):
         raise InputError("--format", f"must be png or pdf (got {fmt!r})")
+    from .io import DamagedFileError
+
     try:
         made = plot_file(file, kind, out_dir, step, fmt)
+    except DamagedFileError as e:
+        raise InputError("FILE", str(e)) from None
     except ValueError as e:
         raise InputError("--kind", str(e)) from None
     for p in made:
@@ -460,11 +476,17 @@ def animate_cmd(
     if every < 1:
         raise InputError("--every", f"must be >= 1 (got {every})")
     output_path(out_path, overwrite)
+    from .io import read
+
+    try:
+        d = read(file)  # before the progress bar: a bad file is one line
+    except DamagedFileError as e:
+        raise InputError("FILE", str(e)) from None
     with Progress(console=err) as pr:
         task = pr.add_task("frames", total=None)
         try:
-            n = animate(file, out_path, fps, every, lambda i, total: pr.update(task, completed=i + 1, total=total))
-        except (DamagedFileError, ValueError) as e:
+            n = animate(file, out_path, fps, every, lambda i, total: pr.update(task, completed=i + 1, total=total), d)
+        except ValueError as e:
             raise InputError("FILE", str(e)) from None
     out.print(f"{out_path} ({n} frames)", markup=False)
 
@@ -483,6 +505,7 @@ def sweep_cmd(
     from .sweep import load_spec, run_sweep
 
     _, points = load_spec(spec)
+    _check_points(spec, points)
     if workers is not None and not 1 <= workers <= 256:
         raise InputError("--workers", f"must be in [1, 256] (got {workers})")
     out_dir = out_dir or Path("outputs") / spec.stem
@@ -511,6 +534,21 @@ def sweep_cmd(
         raise typer.Exit(1)
 
 
+def _check_points(spec: Path, points) -> None:
+    """Every point of a sweep through `squirm run SCENE ... --check` (the same conversions and
+    checks as the command line) before any cluster starts: one bad point refuses the spec."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for p in points:
+            try:
+                app(args=p.args(Path(tmp) / "check.h5") + ["--check"], prog_name="squirm", standalone_mode=False)
+            except InputError as e:
+                raise InputError("SPEC", f"{spec}: point {p.id}: {e}") from None
+            except _cx.UsageError as e:
+                raise InputError("SPEC", f"{spec}: point {p.id}: {e.format_message()}") from None
+
+
 @app.command("info")
 def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")]):
     """Parameters, number of steps, time span, min gap, contacts and eta_eff of a run file."""
@@ -534,6 +572,9 @@ def version():
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: one-line errors with exit code 2 for bad input, never a traceback."""
+    from .io import DamagedFileError
+    from .placement import PlacementError
+
     def showwarning(message, category, filename, lineno, file=None, line=None):
         err.print(f"squirm: warning: {message}", markup=False, highlight=False, soft_wrap=True)
 
@@ -549,6 +590,9 @@ def main(argv: list[str] | None = None) -> int:
             args.insert(1, scene_of(Path(args[i + 1])))
         rc = app(args=args, prog_name="squirm", standalone_mode=False)
     except InputError as e:
+        err.print(f"squirm: error: {e}", markup=False, highlight=False, soft_wrap=True)
+        return 2
+    except (DamagedFileError, PlacementError) as e:  # a user's file, wherever it was read
         err.print(f"squirm: error: {e}", markup=False, highlight=False, soft_wrap=True)
         return 2
     except _cx.NoArgsIsHelpError as e:

@@ -40,7 +40,26 @@ META_BLOCK = 2**20  # metadata aggregated at the front, so the tail of a file ho
 
 
 class DamagedFileError(OSError):
-    """The file cannot be read at all (not a squirm HDF5 file, or damaged beyond repair)."""
+    """A file that cannot be read as a run: not an HDF5 file, an HDF5 file that is not a
+    squirm run, or a squirm run damaged beyond its complete steps.  The message names
+    the file and which of the three it is."""
+
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def is_hdf5(path: Path) -> bool:
+    """The HDF5 format signature at offset 0, 512, 1024, 2048, ... (the places the format
+    allows for the superblock)."""
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        off = 0
+        while off + 8 <= size:
+            fh.seek(off)
+            if fh.read(8) == HDF5_SIGNATURE:
+                return True
+            off = 512 if off == 0 else 2 * off
+    return False
 
 
 def _time_series(group: h5py.Group, name: str, shape: tuple, dtype=float) -> h5py.Group:
@@ -195,6 +214,13 @@ def open_file(path: str | Path):
     path = Path(path)
     tmp = None
     try:
+        if not is_hdf5(path):
+            raise DamagedFileError(f"{path}: not an HDF5 file")
+    except OSError as e:
+        if isinstance(e, DamagedFileError):
+            raise
+        raise DamagedFileError(f"{path}: cannot be read ({e.strerror or e})") from None
+    try:
         sb = superblock(path)
         if needs_repair(path):
             tmp = repaired_copy(path, path.with_name(f".{path.name}.repair-tmp"))
@@ -204,7 +230,7 @@ def open_file(path: str | Path):
     except OSError as e:
         if tmp is not None:
             tmp.unlink(missing_ok=True)
-        raise DamagedFileError(f"{path}: not a readable squirm HDF5 file ({e})") from None
+        raise DamagedFileError(f"{path}: an HDF5 file that HDF5 cannot open ({e})") from None
     try:
         yield f
     finally:
@@ -244,9 +270,20 @@ def read(path: str | Path) -> dict:
     """
     with open_file(path) as f:
         try:
+            missing = [g for g in (PARTICLES, "parameters") if g not in f]
+        except Exception as e:  # the links themselves cannot be read
+            raise DamagedFileError(f"{path}: an HDF5 file damaged beyond reading its groups ({e})") from None
+        if missing:
+            raise DamagedFileError(f"{path}: an HDF5 file but not a squirm run (no /{missing[0]})")
+        try:
             return _read(f)
-        except (KeyError, OSError, RuntimeError) as e:
-            raise DamagedFileError(f"{path}: damaged beyond its complete steps ({e})") from None
+        except Exception as e:  # any content that is not what the writer writes
+            try:
+                K = complete_steps(f)
+            except Exception:
+                K = 0
+            raise DamagedFileError(f"{path}: a squirm run damaged beyond step {K} "
+                                   f"({type(e).__name__}: {e})") from None
 
 
 def box_of(d: dict):

@@ -40,26 +40,58 @@ def random_placement(box: Box, n: int, R: float, h: float, rng: np.random.Genera
 
 
 def read_init(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """``x,y,theta`` per line (``#`` comments and blank lines ignored)."""
+    """``x,y,theta`` per line, comma separated.
+
+    Skipped: blank lines, ``#`` comments, and a header as the first line that is not
+    all numbers (``x,y,theta``, as spreadsheets and pandas write it).  Refused with a
+    message naming the line: another delimiter, a missing or extra column, a value that
+    is not a number or not finite; and a file that is not text or holds no particle.
+    """
     path = Path(path)
     if not path.is_file():
         raise PlacementError(f"{path} does not exist")
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise PlacementError(f"{path}: not a text file (byte {e.start} is not UTF-8); expected lines x,y,theta") from None
+    except OSError as e:
+        raise PlacementError(f"{path}: cannot be read ({e.strerror})") from None
     rows = []
-    for k, line in enumerate(path.read_text().splitlines(), start=1):
+    first = True
+    for k, line in enumerate(text.splitlines(), start=1):
         s = line.split("#", 1)[0].strip()
         if not s:
             continue
         parts = [p.strip() for p in s.split(",")]
-        try:
-            if len(parts) != 3:
-                raise ValueError
-            rows.append([float(p) for p in parts])
-        except ValueError:
-            raise PlacementError(f"{path}:{k}: expected 'x,y,theta', got {line.strip()!r}") from None
+        numbers = [_number(p) for p in parts]
+        if first and len(parts) > 1 and all(v is None for v in numbers):
+            first = False  # a header line: column names
+            continue
+        first = False
+        where = f"{path}:{k}"
+        if len(parts) == 1:
+            sep = next((d for d in (";", "\t", "|", " ") if d in s), None)
+            if sep is not None:
+                raise PlacementError(f"{where}: columns separated by {sep!r}; separate x,y,theta by commas")
+        if len(parts) != 3:
+            raise PlacementError(f"{where}: {len(parts)} column{'s' if len(parts) != 1 else ''}, expected 3 (x,y,theta)")
+        for name, p, v in zip(("x", "y", "theta"), parts, numbers):
+            if v is None:
+                raise PlacementError(f"{where}: {name} = {p!r} is not a number")
+            if not np.isfinite(v):
+                raise PlacementError(f"{where}: {name} = {p!r} is not finite")
+        rows.append(numbers)
     if not rows:
-        raise PlacementError(f"{path} holds no particle")
+        raise PlacementError(f"{path} holds no particle (expected lines x,y,theta)")
     a = np.array(rows)
     return a[:, :2], a[:, 2]
+
+
+def _number(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
 
 
 def check_configuration(box: Box, x: np.ndarray, R: float, h: float) -> None:

@@ -96,15 +96,22 @@ def test_a_killed_worker_is_replaced_and_every_point_is_there_once(tmp_path):
 
 
 def test_a_failing_point_is_recorded_while_the_others_complete(tmp_path, capsys):
+    """A point that fails on its worker (here one the command line would have refused up
+    front: `squirm sweep` checks every point first, so the library call is used)."""
+    from squirm.sweep import load_spec, run_sweep
+
     p = tmp_path / "spec.toml"
     p.write_text('scene = "suspension"\nseeds = 1\npoints = [{n = 2}, {n = 3000}]\n'
                  '[fixed]\ngrid = 30\nradius = 0.08\nsteps = 2\n')
     out = tmp_path / "out"
-    assert main(["sweep", str(p), "--workers", "2", "--out", str(out)]) == 1
+    _, points = load_spec(p)
+    m = run_sweep(points, out, None, 2, False, lambda c: None)
     rows = {r["n"]: r for r in _manifest(out)}
     assert rows["2"]["status"] == "done"
     assert rows["3000"]["status"] == "failed" and "--n" in rows["3000"]["error"]
-    assert "--retry-failed" in capsys.readouterr().err
+    assert m.path.exists()
+    assert main(["sweep", str(p), "--out", str(out)]) == 2  # the command line refuses the spec before any work
+    assert "point suspension_n3000_s0: --n" in capsys.readouterr().err
 
 
 def test_bad_specs_are_one_line_errors(tmp_path, capsys):
