@@ -50,9 +50,7 @@ def method(grid: int, gamma=DEFAULT) -> CutFEMMethod:
     the constant ``gamma_N`` on every cut element."""
     gn, gu, gp, gl = (*gamma, 0.0)[:4] if len(gamma) == 3 else gamma
     F = FluidOperator(structured_mesh(BOX, grid), element="p2")
-    m = CutFEMMethod(F, gamma_n=gn, gamma_u=gu, gamma_p=gp)
-    m.gamma_local = gl if gl > 0 else None
-    return m
+    return CutFEMMethod(F, gamma_n=gn, gamma_u=gu, gamma_p=gp, gamma_local=gl)
 
 
 def random_config(seed: int, n: int, R: float, margin: float) -> Particles:

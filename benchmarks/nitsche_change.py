@@ -30,9 +30,9 @@ def main():
     a = ap.parse_args()
     sc = suspension(Common(grid=a.grid, radius=a.radius, seed=a.seed), n=a.n)
     res = {}
-    for name, gl in (("constant_20", None), ("element_wise", CutFEMMethod.LOCAL["p2"])):
+    for name, gl in (("constant_20", 0.0), ("element_wise", CutFEMMethod.LOCAL["p2"])):
         m = build_method(sc.box, sc.common)
-        m.gamma_n, m.gamma_local = 20.0, gl
+        m.gamma_n, m.gamma_local = 20.0, (gl or None)
         s = m.solve(sc.particles)
         res[name] = (s.v.copy(), s.omega.copy())
         del m, s

@@ -109,7 +109,9 @@ class CutFEMMethod:
         self.gamma_n = d[0] if gamma_n is None else gamma_n
         self.gamma_u = d[1] if gamma_u is None else gamma_u
         self.gamma_p = d[2] if gamma_p is None else gamma_p
-        self.gamma_local = gamma_local if gamma_local is not None else self.LOCAL.get(fluid.element)
+        # the element-wise factor of ``_gamma``; None takes the element's default, 0 a constant gamma_n
+        gl = self.LOCAL.get(fluid.element) if gamma_local is None else gamma_local
+        self.gamma_local = gl if gl else None
         self.m, self.n_gauss = m, n_gauss
         self.bubble_stab = bubble_stab
         self.h = fluid.smesh.dx
@@ -231,14 +233,15 @@ class CutFEMMethod:
         ng, nq = len(start), len(key)
         Mp, M = np.empty((ng, nl, nl)), np.empty((ng, nl, nl))  # penalty part (per unit gamma_N), the rest
         fp, f = np.empty((ng, nl)), np.empty((ng, nl))
-        Gb = np.empty((ng, kv, kv))
+        Gb = np.empty((ng, kv, kv)) if self.gamma_local is not None else None
         G = 256  # groups per chunk (~3000 points): arrays that stay in cache, not GBs of temporaries
         for g0 in range(0, ng, G):
             g1 = min(g0 + G, ng)
             p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
-            parts = self._nitsche_points(particles, *(x[p0:p1] for x in pts))
+            parts = self._nitsche_points(particles, *(x[p0:p1] for x in pts), boundary=self.gamma_local is not None)
             for out, q in zip((Mp, M, fp, f, Gb), parts):
-                out[g0:g1] = np.add.reduceat(q, start[g0:g1] - p0, axis=0)
+                if out is not None:
+                    out[g0:g1] = np.add.reduceat(q, start[g0:g1] - p0, axis=0)
         el = pts[0][start]
         gamma = self._gamma(el, Gb, Kcut, cut)
         M += gamma[:, None, None] * Mp
@@ -292,10 +295,11 @@ class CutFEMMethod:
             self._rigid = np.linalg.eigh(K)[1][:, :, :3]
         return self._rigid
 
-    def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner):
+    def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner, boundary: bool = True):
         """The interface terms' integrands times the weights, per point: the penalty matrix per
-        unit ``gamma_N`` and the rest (nq, nl, nl), the same split of the load (nq, nl), and the
-        boundary matrix ``2 h (D(phi) n).(D(phi) n)`` of the velocity DOFs (nq, kv, kv)."""
+        unit ``gamma_N`` and the rest (nq, nl, nl), the same split of the load (nq, nl), and
+        (``boundary``, else None) the matrix ``2 h (D(phi) n).(D(phi) n)`` of the velocity DOFs
+        (nq, kv, kv) that ``_gamma`` needs."""
         F = self.fluid
         mu, h = F.mu, self.h
         kv = len(self.vel_loc)
@@ -321,7 +325,7 @@ class CutFEMMethod:
         Mp = (mu / h) * (T @ Tt) * wq
         M = -(ST + ST.transpose(0, 2, 1)) * wq
         Sv = S[:, :kv]
-        Gb = (h / (2 * mu**2)) * (Sv @ Sv.transpose(0, 2, 1)) * wq
+        Gb = (h / (2 * mu**2)) * (Sv @ Sv.transpose(0, 2, 1)) * wq if boundary else None
         # the slip at the radial projection, made tangential to the discrete interface
         # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
         us = slip(ang, particles.theta[owner], particles.alpha[owner])
