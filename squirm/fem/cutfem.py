@@ -89,7 +89,7 @@ class CutFEMMethod:
     # factor gamma_local (``_gamma``), chosen by measurement (README "Dense suspensions",
     # benchmarks/dense_accuracy.py).  P2: the symmetric form is coercive only if the Nitsche
     # parameter beats the inverse constant of the cut elements.  A constant gamma_N = 20 with
-    # ghost penalties of 0.01 left the velocity block of a 30 % suspension with 70-130
+    # ghost penalties of 0.01 left the velocity block of a 30 % suspension with 60-150
     # negative eigenvalues, and particles whose cut elements carried one near zero got
     # rotations tens of percent off.  Raising the ghost penalties instead costs accuracy (0.1:
     # +2.3 % on the 2.5 R pair at R/dx = 5, up to 16 % on dense rotations; gamma_p = 0.1 or
@@ -112,6 +112,7 @@ class CutFEMMethod:
         # the element-wise factor of ``_gamma``; None takes the element's default, 0 a constant gamma_n
         gl = self.LOCAL.get(fluid.element) if gamma_local is None else gamma_local
         self.gamma_local = gl if gl else None
+        self._rigid = None  # rigid-motion bases per element type (``_rigid_modes``)
         self.m, self.n_gauss = m, n_gauss
         self.bubble_stab = bubble_stab
         self.h = fluid.smesh.dx
@@ -289,7 +290,7 @@ class CutFEMMethod:
     def _rigid_modes(self):
         """Orthonormal bases (n_types, kv, 3) of the rigid motions of each element type: the kernel
         of the whole element's viscous matrix."""
-        if getattr(self, "_rigid", None) is None:
+        if self._rigid is None:
             kv = len(self.vel_loc)
             K = self.fluid.K_loc[:, :kv, :kv]
             self._rigid = np.linalg.eigh(K)[1][:, :, :3]
