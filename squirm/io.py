@@ -357,6 +357,19 @@ def rewrite_prefix(path: str | Path, K: int) -> None:
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.resume-tmp")
+    try:
+        _copy_prefix(path, tmp, K)
+    except (OSError, RuntimeError, KeyError, ValueError) as e:  # objects the writer did not write
+        tmp.unlink(missing_ok=True)
+        if isinstance(e, DamagedFileError):
+            raise
+        raise DamagedFileError(f"{path}: a squirm run damaged beyond step {K}: it cannot be copied "
+                               f"({type(e).__name__}: {e})") from None
+    os.replace(tmp, path)
+
+
+def _copy_prefix(path: Path, tmp: Path, K: int) -> None:
+    """The copy of ``rewrite_prefix``, written to ``tmp``."""
     with open_file(path) as src, h5py.File(tmp, "w", libver="latest") as dst:
         for name in src:
             src.copy(src[name], dst, name=name)
@@ -375,4 +388,3 @@ def rewrite_prefix(path: str | Path, K: int) -> None:
             m = int(np.searchsorted(g["step"][:], last, side="right"))
             for d in ("step", "time", "value"):
                 g[d].resize(m, axis=0)
-    os.replace(tmp, path)

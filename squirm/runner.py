@@ -168,9 +168,18 @@ def resume(path: Path, t_end: float | None = None, steps: int | None = None, qui
     from .scenes import scene_from_file
     from .stepper import advance
 
+    from .io import DamagedFileError
+    from .scenes import InputError
+
     d = read(path)
     K = d["complete_steps"]
-    scene = scene_from_file(d, t_end, steps)
+    try:
+        scene = scene_from_file(d, t_end, steps)
+    except InputError as e:
+        raise InputError("--resume", f"{path}: a stored parameter is refused ({e})") from None
+    except (KeyError, ValueError, TypeError) as e:  # parameters the writer does not write
+        raise DamagedFileError(f"{path}: a squirm run whose /parameters cannot be read "
+                               f"({type(e).__name__}: {e})") from None
     if K:
         P = Particles(d["position"]["value"][K - 1], d["orientation"]["value"][K - 1], scene.particles.alpha,
                       scene.particles.R, d["image"]["value"][K - 1])

@@ -26,11 +26,12 @@ def _run(args):
     return rc, err.getvalue()
 
 
-def _refused_or_ok(rc, err, *must_not_exist):
+def _refused_or_ok(rc, err, *must_not_exist, record=True):
     lines = [ln for ln in err.strip().splitlines() if not ln.startswith("squirm: warning")]
     assert "Traceback" not in err, err
     assert rc in (0, 2), err
-    event("accepted" if rc == 0 else "refused")
+    if record:
+        event("accepted" if rc == 0 else "refused")
     if rc == 2:
         assert len(lines) == 1 and lines[0].startswith("squirm: error: "), err
         for p in must_not_exist:
@@ -200,3 +201,14 @@ def test_a_sweep_spec_with_one_bad_point_is_refused_before_any_work(tmp_path):
     spec.write_text('scene = "single"\nseeds = 1\n[fixed]\ngrid = "abc"\n')
     rc, err = _run(["sweep", spec, "--out", tmp_path / "out"])
     assert rc == 2 and "--grid" in err and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("key, value", [("grid", "abc"), ("dt", "none"), ("method", 3)])
+def test_a_run_whose_parameters_were_altered_is_refused_on_resume(tmp_path, real_run, key, value):
+    f = tmp_path / "run.h5"
+    f.write_bytes(real_run.read_bytes())
+    with h5py.File(f, "a") as h:
+        h["parameters"].attrs[key] = value
+    rc, err = _run(["run", "--resume", f, "--quiet"])
+    _refused_or_ok(rc, err, record=False)
+    assert rc == 2 and str(f) in err
