@@ -91,8 +91,8 @@ class CutFEMMethod:
     # parameter beats the inverse constant of the cut elements.  A constant gamma_N = 20 with
     # ghost penalties of 0.01 left the velocity block of a 30 % suspension with 60-150
     # negative eigenvalues, and particles whose cut elements carried one near zero got
-    # rotations tens of percent off.  Raising the ghost penalties instead costs accuracy (0.1:
-    # +2.3 % on the 2.5 R pair at R/dx = 5, up to 16 % on dense rotations; gamma_p = 0.1 or
+    # rotations tens of percent off.  Raising the ghost penalties instead costs accuracy (0.1
+    # with gamma_N = 40: +2.3 % on the 2.5 R pair at R/dx = 5, up to 16 % on dense rotations; gamma_p = 0.1 or
     # 0.001 is worse than 0.01); a constant gamma_N = 320 is coercive but doubles the
     # isolated errors at R/dx = 5; gamma_T = max(20, 2 lambda_T) is coercive by construction
     # and keeps 20 where the cut allows it.  The mini element needs gamma_u = 0.1 to stay
