@@ -214,12 +214,11 @@ def open_file(path: str | Path):
     path = Path(path)
     tmp = None
     try:
-        if not is_hdf5(path):
-            raise DamagedFileError(f"{path}: not an HDF5 file")
+        hdf5 = is_hdf5(path)
     except OSError as e:
-        if isinstance(e, DamagedFileError):
-            raise
         raise DamagedFileError(f"{path}: cannot be read ({e.strerror or e})") from None
+    if not hdf5:
+        raise DamagedFileError(f"{path}: not an HDF5 file")
     try:
         sb = superblock(path)
         if needs_repair(path):

@@ -164,18 +164,17 @@ def resume(path: Path, t_end: float | None = None, steps: int | None = None, qui
     continuation equals an uninterrupted run.  ``t_end`` / ``steps`` replace
     the stored total.
     """
-    from .io import read, rewrite_prefix
-    from .scenes import scene_from_file
+    from .io import DamagedFileError, read, rewrite_prefix
+    from .scenes import InputError, scene_from_file
     from .stepper import advance
-
-    from .io import DamagedFileError
-    from .scenes import InputError
 
     d = read(path)
     K = d["complete_steps"]
     try:
         scene = scene_from_file(d, t_end, steps)
     except InputError as e:
+        if e.option == "--resume":
+            raise
         raise InputError("--resume", f"{path}: a stored parameter is refused ({e})") from None
     except (KeyError, ValueError, TypeError) as e:  # parameters the writer does not write
         raise DamagedFileError(f"{path}: a squirm run whose /parameters cannot be read "
