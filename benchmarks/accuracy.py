@@ -5,6 +5,9 @@ Cases (alpha = 1, unit box):
 * ``single``: one squirmer at the centre, biperiodic; exact speed from DESIGN §2;
 * ``pair``: two squirmers at ``(0.5, 0.5 -/+ D R/2)``, theta = 0, biperiodic; the
   upper one's angular velocity for ``D = 2.5, 3``;
+* ``pairM``: the same pair at a gap equal to the contact margin (``--margin``, default the
+  paper's sqrt(2)/350; at R = 0.015 that is 0.27 R, under a cell at R/dx < 3.7, where two
+  circles cut one element); the upper one's angular velocity;
 * ``wall``: one squirmer at ``(0.5, D R)``, theta = 0, periodic in x, no-slip walls
   at y = 0, 1; its angular velocity for ``D = 1.5, 2``;
 * ``shear``: a passive disk at the centre of the rheometer (walls at -/+0.5 e_x,
@@ -27,14 +30,15 @@ import numpy as np
 from squirm import __version__
 from squirm.convergence import richardson
 from squirm.geometry import Box, Particles
-from squirm.scenes import Common, build_method
+from squirm.scenes import PAPER_MARGIN, Common, build_method
 from squirm.squirmer import reference_speed
 
 CHANNEL = Box(1.0, 1.0, (True, False))
 SHEAR = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
 
 
-def cases(R):
+def cases(R, margin=PAPER_MARGIN):
+    d = R + margin / 2
     return {
         "single_speed": (Box(), Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: s.v[0, 0]),
         "single_transverse": (Box(), Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: s.v[0, 1]),
@@ -42,16 +46,17 @@ def cases(R):
                           lambda s: s.omega[1]),
         "pair3_omega": (Box(), Particles([[0.5, 0.5 - 1.5 * R], [0.5, 0.5 + 1.5 * R]], 0.0, 1.0, R),
                         lambda s: s.omega[1]),
+        "pairM_omega": (Box(), Particles([[0.5, 0.5 - d], [0.5, 0.5 + d]], 0.0, 1.0, R), lambda s: s.omega[1]),
         "wall1.5_omega": (CHANNEL, Particles([[0.5, 1.5 * R]], 0.0, 1.0, R), lambda s: s.omega[0]),
         "wall2_omega": (CHANNEL, Particles([[0.5, 2.0 * R]], 0.0, 1.0, R), lambda s: s.omega[0]),
         "shear_omega": (SHEAR, Particles([[0.5, 0.5]], 0.0, 0.0, R), lambda s: s.omega[0]),
     }
 
 
-def measure(method, grid, R, names):
+def measure(method, grid, R, names, margin=PAPER_MARGIN):
     out = {}
     built = {}
-    for name, (box, P, f) in cases(R).items():
+    for name, (box, P, f) in cases(R, margin).items():
         if name not in names:
             continue
         key = (box.periodic, box.wall_speed)
@@ -70,13 +75,15 @@ def main():
     ap.add_argument("--grids", default="50,100,200")
     ap.add_argument("--methods", default="cutfem")
     ap.add_argument("--cases", default=",".join(cases(0.05)))
+    ap.add_argument("--margin", type=float, default=PAPER_MARGIN, help="gap of the pairM case [box units]")
     a = ap.parse_args()
     names = a.cases.split(",")
     grids = [int(g) for g in a.grids.split(",")]
     exact = reference_speed(a.R, 1.0, "periodic")
-    result = {"benchmark": "accuracy", "version": __version__, "R": a.R, "exact_speed": exact, "methods": {}}
+    result = {"benchmark": "accuracy", "version": __version__, "R": a.R, "margin": a.margin, "exact_speed": exact,
+              "methods": {}}
     for method in a.methods.split(","):
-        table = {g: measure(method, g, a.R, names) for g in grids}
+        table = {g: measure(method, g, a.R, names, a.margin) for g in grids}
         rows = {}
         for name in names:
             vals = np.array([table[g][name]["value"] for g in grids])

@@ -32,7 +32,9 @@ err = Console(stderr=True)
 out = Console()
 
 # -- options every scene shares (one place: DESIGN §6) ---------------------------
-Grid = Annotated[int, typer.Option(help="Mesh cells per unit length; cell size dx = 1/grid [box units]. Paper: 350.")]
+Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (README 'Accuracy per second'). Paper: 350.")]
+GridNumber = Annotated[int, typer.Option("--grid", help="Mesh cells per unit length; cell size dx = 1/grid [box units]. Paper: 350.")]
+Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol, rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin), in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|.")]
 Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
 Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
 Eps = Annotated[float, typer.Option(help="Penalty parameter eps of eq. (14) [dimensionless], in [1e-10, 1e-1], --method penalty only. Paper: 1e-3.")]
@@ -58,16 +60,18 @@ InitOpt = Annotated[Optional[Path], typer.Option(help="CSV file, one particle pe
 PassiveOpt = Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")]
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of options (keys as the option names, e.g. t-end = 8.0); the command line wins over it.")]
 ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
+MarginOpt = Annotated[float, typer.Option("--margin", help="Contact margin h [box units]: the smallest gap between particles and to walls, in placement and in the contact projection (eq. 22). Default: the paper's, sqrt(2)/350 = 0.00404, whatever --grid is.")]
 Check = Annotated[bool, typer.Option("--check", help="Check every option and input file, build the scene, and stop before any work (no output file).")]
 
 # name -> (annotation, default); defaults may be overridden per scene
 COMMON_OPTIONS = {
-    "grid": (Grid, 100), "radius": (Radius, 0.05), "alpha": (Alpha, 1.0), "eps": (Eps, 1e-3),
+    "grid": (Grid, "auto"), "tol": (Tol, 0.01), "radius": (Radius, 0.05), "alpha": (Alpha, 1.0), "eps": (Eps, 1e-3),
     "method": (MethodOpt, "cutfem"), "element": (ElementOpt, "auto"), "dt": (Dt, 0.005), "steps": (Steps, 10),
     "t_end": (TEnd, None), "seed": (Seed, 0), "out_path": (Out, None), "overwrite": (Overwrite, False),
     "quiet": (Quiet, False), "mesh": (MeshOpt, "diagonal"), "cut_rule": (CutRule, "subcell"),
     "subcells": (Subcells, 4), "solver": (Solver, "auto"), "save_fields": (SaveFields, 0),
-    "contact": (ContactOpt, "osqp"), "integrator": (IntegratorOpt, "euler"), "check": (Check, False),
+    "contact": (ContactOpt, "osqp"), "integrator": (IntegratorOpt, "euler"),
+    "margin": (MarginOpt, Common.margin), "check": (Check, False),
 }
 OUTPUT_KEYS = ("out_path", "overwrite", "quiet")
 _CHECK_ONLY = contextvars.ContextVar("check_only", default=False)
@@ -249,7 +253,7 @@ def run_wall(
     _execute(wall(common, distance, theta), out_path, overwrite, quiet, interaction_summary)
 
 
-@scene_command("suspension", grid=350, radius=0.0195)
+@scene_command("suspension", radius=0.0195)
 def run_suspension(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
@@ -268,7 +272,7 @@ def run_suspension(
     _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet, suspension_summary)
 
 
-@scene_command("rheometer", exclusive=(("phi", "alpha"),), grid=350, radius=0.015)
+@scene_command("rheometer", exclusive=(("phi", "alpha"),), radius=0.015)
 def run_rheometer(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
@@ -293,7 +297,8 @@ def viscosity_cmd(
     fractions: Annotated[str, typer.Option(help="Area fractions, comma separated, each in (0, 0.5] (paper: 0.1,0.2,0.3).")] = "0.1,0.2,0.3",
     t_end: Annotated[float, typer.Option("--t-end", help="Final time of each run [time units].")] = 8.0,
     dt: Dt = 0.005,
-    grid: Grid = 350, radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
+    grid: Grid = "auto", tol: Tol = 0.01, margin: MarginOpt = Common.margin,
+    radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
     shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
     seed: Seed = 0,
     workers: Annotated[Optional[int], typer.Option(help="Dask LocalCluster worker processes (default: one per core).")] = None,
@@ -311,10 +316,13 @@ def viscosity_cmd(
         raise InputError("--phi", f"must be > 0 (got {phi:g})")
     if shear_rate == 0:
         raise InputError("--shear-rate", "must not be 0 (nothing to measure)")
-    c = Common(grid=grid, radius=radius, method=method, element=element, dt=dt, t_end=t_end, seed=seed)
+    c = Common(grid=grid, tol=tol, margin=margin, radius=radius, method=method, element=element, dt=dt, t_end=t_end,
+               seed=seed)
     from .scenes import check_common
 
-    check_common(c)
+    given = c.grid
+    check_common(c, scene="rheometer")
+    c.grid = given  # each run resolves (and records) its own choice
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("--out", f"{out_dir} is not a directory")
 

@@ -167,7 +167,7 @@ def time_point(integrator: str, dt: float, t_end: float, grid: int, R: float, me
     cs = CASES["pair"]
     c = Common(grid=grid, radius=R, method=method)
     m = build_method(cs.box, c)
-    sim = Simulation(cs.box, cs.particles(R), m, dt, project=Contacts(h=m.fluid.smesh.h), integrator=integrator)
+    sim = Simulation(cs.box, cs.particles(R), m, dt, project=Contacts(h=c.margin), integrator=integrator)
     n = int(round(t_end / dt))
     t0 = time.perf_counter()
     for _ in sim.run(n):

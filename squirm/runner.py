@@ -88,7 +88,7 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
     if len(scene.particles) > 1 or not all(scene.box.periodic):  # nothing to collide with otherwise
         from .contact import Contacts
 
-        contacts = Contacts(h=smesh.h, solver=c.contact)
+        contacts = Contacts(h=c.margin, solver=c.contact)
     start = state or State(scene.particles, 0, 0.0)
     sim = Simulation(scene.box, start.particles, method, c.dt, project=contacts, t0=start.time, step0=start.step,
                      integrator=c.integrator, history=start.history)
@@ -218,7 +218,7 @@ def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
     if c.method == "penalty":
         rows.append(("constraint error int_B |D(u-u_theta)|^2", f"{float(r0['constraint_error'].sum()):.3e}"))
     rows.append(("relative residual of the solve", f"{r0['residual']:.1e}"))
-    rows += time_rows(result)
+    rows += time_rows(result, scene)
     return rows
 
 
@@ -234,7 +234,7 @@ def interaction_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]
         rows.append((f"particle {i}: theta change", f"{float(th1[i] - th0[i]):+.4g} rad"))
     rows += [("gap: initial -> final", f"{gaps[0]:.4g} -> {gaps[-1]:.4g}"),
              ("gap never decreased", "yes" if np.all(np.diff(gaps) >= -1e-12) else "no")]
-    return rows + time_rows(result)
+    return rows + time_rows(result, scene)
 
 
 def suspension_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
@@ -244,8 +244,8 @@ def suspension_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]
             ("area fraction", f"{scene.extra['area_fraction']:.4f}"),
             ("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}"),
             ("contact-active steps", f"{int((act > 0).sum())} of {len(act)}"),
-            ("smallest gap over the run (h)", f"{gaps.min():.4g} ({result.h:.4g})")]
-    return rows + time_rows(result)
+            ("smallest gap over the run (margin)", f"{gaps.min():.4g} ({scene.common.margin:.4g})")]
+    return rows + time_rows(result, scene)
 
 
 def rheometer_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
@@ -258,10 +258,10 @@ def rheometer_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
             ("eta_app: first / last", f"{eta[0]:.6f} / {eta[-1]:.6f}"),
             ("eta_eff (mean after the first 20 % of steps)",
              f"{mean:.6f} +/- {err:.2g} (10 block means, {used} samples)" if np.isfinite(err) else f"{mean:.6f}")]
-    return rows + time_rows(result)
+    return rows + time_rows(result, scene)
 
 
-def time_rows(result: RunResult) -> list[tuple[str, str]]:
+def time_rows(result: RunResult, scene: Scene | None = None) -> list[tuple[str, str]]:
     st = np.array([r["step_time"] for r in result.records])
     cs = np.array([r.get("contact_s", 0.0) for r in result.records])
     later = slice(1, None) if len(st) > 1 else slice(None)  # step 0 carries the one-off symbolic analysis
@@ -269,4 +269,13 @@ def time_rows(result: RunResult) -> list[tuple[str, str]]:
             ("time per step (median, after step 0)", f"{np.median(st[later]):.3f} s"),
             ("  of which contacts (median)", f"{np.median(cs[later]):.4f} s"),
             ("steps", f"{result.steps}"),
-            ("h (longest edge) / dx", f"{result.h:.4g} / {result.dx:.4g}")]
+            ("h (longest edge) / dx", f"{result.h:.4g} / {result.dx:.4g}")] + grid_rows(scene)
+
+
+def grid_rows(scene: Scene | None) -> list[tuple[str, str]]:
+    """The grid, and with --grid auto its choice and expected error (``resolution``)."""
+    if scene is None:
+        return []
+    c = scene.common
+    how = f"auto: {c.grid_auto}" if c.grid_auto != "no" else "given"
+    return [("grid (cells per unit length)", f"{c.grid} ({how})"), ("contact margin", f"{c.margin:.4g}")]

@@ -33,6 +33,9 @@ def element_of(c: "Common") -> str:
         return c.element
     return "p2" if c.method == "cutfem" else "mini"
 BOUNDARIES = ("periodic", "walls")
+# The contact margin h of eq. (22) and of placement: the paper's value (its mesh size at grid
+# 350, sqrt(2)/350 = 0.00404 box units), a length of the physics that does not follow --grid.
+PAPER_MARGIN = math.sqrt(2) / 350
 
 
 class InputError(ValueError):
@@ -48,7 +51,7 @@ class Common:
     """Options every scene shares (DESIGN §6).  Lengths in box units, time in
     units of box length / velocity unit, viscosity ``mu = 1``."""
 
-    grid: int = 100
+    grid: int | str = 100  # cells per unit length, or "auto" (``resolve_grid``)
     radius: float = 0.05
     alpha: float = 1.0
     eps: float = 1e-3
@@ -65,6 +68,9 @@ class Common:
     save_fields: int = 0
     contact: str = "osqp"
     integrator: str = "euler"
+    margin: float = PAPER_MARGIN
+    tol: float = 0.01  # the error target of --grid auto
+    grid_auto: str = "no"  # what --grid auto chose and why ("no": the grid was given)
 
     def n_steps(self) -> int:
         if self.t_end is not None:
@@ -111,8 +117,42 @@ def _coarse_error(c: Common, cells: float) -> tuple[int, str]:
     return (d, table[d]) if d is not None else (int(cells), "not measured")
 
 
-def check_common(c: Common, particles: bool = True) -> None:
-    """Every shared option against its unit and range, before any work."""
+def resolve_grid(c: Common, scene: str | None) -> None:
+    """``--grid auto``: the cheapest measured resolution of ``scene`` meeting its error targets at
+    ``--tol`` (``resolution.choose``), written into ``c.grid`` and recorded in ``c.grid_auto``;
+    a number is checked to be a whole number of cells."""
+    if isinstance(c.grid, str):
+        text = c.grid.strip().lower()
+        if text == "auto":
+            from . import resolution
+
+            _finite("--tol", c.tol)
+            if not 0 < c.tol < 1:
+                raise InputError("--tol", f"must be in (0, 1), a fraction (got {c.tol:g})")
+            _finite("--radius", c.radius)
+            if not 0 < c.radius < 0.5:
+                raise InputError("--radius", f"must be in (0, 0.5) box units (got {c.radius})")
+            if scene is None:
+                raise InputError("--grid", "auto needs a scene; give a number of cells per unit length")
+            if (c.method, element_of(c)) != ("cutfem", "p2"):
+                raise InputError("--grid", f"auto is measured for cutfem with p2 only (not {c.method}, "
+                                 f"{element_of(c)}); give a number (the paper: 350)")
+            try:
+                choice = resolution.choose(scene, c.radius, c.tol)
+            except resolution.NoResolution as e:
+                raise InputError("--tol", str(e)) from None
+            c.grid, c.grid_auto = choice.grid, f"tol {c.tol:g}, {choice.describe()}"
+            return
+        try:
+            c.grid = int(text)
+        except ValueError:
+            raise InputError("--grid", f"must be auto or a whole number of cells per unit length (got {c.grid!r})") from None
+
+
+def check_common(c: Common, particles: bool = True, scene: str | None = None) -> None:
+    """Every shared option against its unit and range, before any work (``scene``: whose
+    targets ``--grid auto`` meets)."""
+    resolve_grid(c, scene)
     for option, value in (("--grid", c.grid), ("--radius", c.radius), ("--alpha", c.alpha), ("--eps", c.eps),
                           ("--dt", c.dt)):
         _finite(option, value)
@@ -125,6 +165,9 @@ def check_common(c: Common, particles: bool = True) -> None:
         raise InputError("--eps", f"must be in [{lo:g}, {hi:g}] (got {c.eps:g})")
     if not c.dt > 0:
         raise InputError("--dt", f"must be > 0 (got {c.dt:g})")
+    _finite("--margin", c.margin)
+    if not 0 < c.margin < min(0.5, c.radius):
+        raise InputError("--margin", f"must be in (0, R = {c.radius:g}) box units (got {c.margin:g})")
     if abs(c.alpha) / 2 * c.dt > 0.5:
         raise InputError("--dt", f"a free swimmer would move alpha/2 * dt = {abs(c.alpha) / 2 * c.dt:.3g} box units "
                          "in one step (more than half the box): lower --dt or --alpha")
@@ -191,16 +234,10 @@ def build_method(box: Box, c: Common):
     raise InputError("--method", f"unknown method {c.method!r}")  # pragma: no cover - checked earlier
 
 
-def mesh_size(box: Box, c: Common) -> float:
-    """``h`` (longest element edge) of the mesh ``c`` would build, without building it."""
-    dx, dy = box.Lx / max(1, round(c.grid * box.Lx)), box.Ly / max(1, round(c.grid * box.Ly))
-    return math.hypot(dx, dy) if c.mesh == "diagonal" else max(dx, dy, 0.5 * math.hypot(dx, dy))
-
-
 def single(c: Common, position: tuple[float, float] | None = None, theta: float = 0.0,
            boundary: str = "periodic") -> Scene:
     """One squirmer at ``position`` (default the centre) with orientation ``theta``."""
-    check_common(c)
+    check_common(c, scene="single")
     if boundary not in BOUNDARIES:
         raise InputError("--boundary", f"must be one of {', '.join(BOUNDARIES)} (got {boundary!r})")
     per = (True, True) if boundary == "periodic" else (False, False)
@@ -209,7 +246,7 @@ def single(c: Common, position: tuple[float, float] | None = None, theta: float 
     for v in pos:
         _finite("--position", v)
     _finite("--theta", theta)
-    P = _checked(box, [pos], theta, c.alpha, c.radius, mesh_size(box, c), "--position")
+    P = _checked(box, [pos], theta, c.alpha, c.radius, c.margin, "--position")
     return Scene("single", box, P, c, {"boundary": boundary, "theta0": theta, "position0": list(pos)})
 
 
@@ -223,30 +260,30 @@ def _checked(box: Box, x, theta, alpha, R, h, option: str) -> Particles:
 
 def pair(c: Common, distance: float = 3.0) -> Scene:
     """Two squirmers at ``(0.5, 0.5 -/+ D R/2)``, both ``theta = 0``, biperiodic (paper §6.2, Fig. 4)."""
-    check_common(c)
+    check_common(c, scene="pair")
     _finite("--distance", distance)
     box = Box(1.0, 1.0, (True, True))
     R = c.radius
     x = [[0.5, 0.5 - distance * R / 2], [0.5, 0.5 + distance * R / 2]]
-    P = _checked(box, x, 0.0, c.alpha, R, mesh_size(box, c), "--distance")
+    P = _checked(box, x, 0.0, c.alpha, R, c.margin, "--distance")
     return Scene("pair", box, P, c, {"distance": distance})
 
 
 def wall(c: Common, distance: float = 2.0, theta: float = 0.0) -> Scene:
     """One squirmer at ``(0.5, D R)`` between no-slip walls ``y = 0, 1``, periodic in x (Fig. 3)."""
-    check_common(c)
+    check_common(c, scene="wall")
     _finite("--distance", distance)
     _finite("--theta", theta)
     box = Box(1.0, 1.0, (True, False))
     R = c.radius
-    P = _checked(box, [[0.5, distance * R]], theta, c.alpha, R, mesh_size(box, c), "--distance")
+    P = _checked(box, [[0.5, distance * R]], theta, c.alpha, R, c.margin, "--distance")
     return Scene("wall", box, P, c, {"distance": distance, "theta0": theta})
 
 
 def _many(c: Common, box: Box, n, fraction, init, passive: bool, n_min: int) -> Particles:
-    """Particles from ``--init``, or ``--n`` / ``--fraction`` randomly placed with gaps >= h."""
+    """Particles from ``--init``, or ``--n`` / ``--fraction`` randomly placed with gaps >= the margin."""
     R = c.radius
-    h = mesh_size(box, c)
+    h = c.margin
     alpha = 0.0 if passive else c.alpha
     rng = np.random.default_rng(c.seed)
     if init is not None:
@@ -276,7 +313,7 @@ def _many(c: Common, box: Box, n, fraction, init, passive: bool, n_min: int) -> 
 def suspension(c: Common, n: int | None = None, fraction: float | None = None, init: Path | None = None,
                passive: bool = False) -> Scene:
     """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7)."""
-    check_common(c)
+    check_common(c, scene="suspension")
     box = Box(1.0, 1.0, (True, True))
     P = _many(c, box, n, fraction, init, passive, n_min=1)
     frac = len(P) * np.pi * c.radius**2 / box.area
@@ -306,7 +343,7 @@ def rheometer(c: Common, n: int | None = None, fraction: float | None = None, in
         if not phi > 0:
             raise InputError("--phi", f"must be > 0 (got {phi:g})")
         c.alpha = 2 * gamma_dot * c.radius / phi
-    check_common(c, particles=not (n == 0 and init is None and fraction is None))
+    check_common(c, particles=not (n == 0 and init is None and fraction is None), scene="rheometer")
     box = Box(1.0, 1.0, (True, False), (-S, S))
     P = _many(c, box, n, fraction, init, passive, n_min=0)
     frac = len(P) * np.pi * c.radius**2 / box.area
@@ -324,12 +361,14 @@ def scene_from_file(d: dict, t_end: float | None = None, steps: int | None = Non
     par = dict(d["parameters"])
     if par.get("scene") not in ("single", "pair", "wall", "suspension", "rheometer"):
         raise InputError("--resume", f"the file does not name a scene (scene = {par.get('scene')!r})")
-    cast = {"int": int, "float": float, "str": str, "int | None": int, "float | None": float}
+    cast = {"int": int, "float": float, "str": str, "int | None": int, "float | None": float, "int | str": int}
     kw = {}
     for f in fields(Common):
         if f.name in par:
             v = par.pop(f.name)
             kw[f.name] = None if isinstance(v, str) and v == "none" else cast[f.type](v)
+    if "margin" not in kw and "h" in par:  # runs before --margin: their margin was the mesh size
+        kw["margin"] = float(par["h"])
     c = Common(**kw)
     if t_end is not None:
         c.t_end, c.steps = float(t_end), None

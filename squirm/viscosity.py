@@ -19,7 +19,7 @@ import numpy as np
 from .sweep import Point, run_sweep
 
 # Common fields passed to every run, as `squirm run rheometer` options
-OPTIONS = ("grid", "radius", "method", "element", "dt", "t_end", "eps", "mesh", "solver", "contact", "integrator")
+OPTIONS = ("grid", "tol", "margin", "radius", "method", "element", "dt", "t_end", "eps", "mesh", "solver", "contact", "integrator")
 
 
 def points(common: dict, fractions: list[float], phi: float, shear_rate: float) -> list[Point]:

@@ -32,7 +32,7 @@ def test_run_single_writes_a_file_and_prints_the_error(tmp_path, capsys):
         (["--grid", "4"], "--grid"),
         (["--position", "1.5,0.5"], "--position"),
         (["--position", "abc"], "--position"),
-        (["--boundary", "walls", "--position", "0.5,0.105"], "--position"),  # closer than h to a wall
+        (["--boundary", "walls", "--position", "0.5,0.102"], "--position"),  # closer than the margin to a wall
         (["--method", "magic"], "--method"),
         (["--grid", "ten"], "--grid"),
     ],
@@ -82,6 +82,6 @@ def test_suspension_defaults_give_the_papers_area_fractions():
     cmd = typer.main.get_command(app).commands["run"].commands["suspension"]
     R = next(p.default for p in cmd.params if p.name == "radius")
     grid = next(p.default for p in cmd.params if p.name == "grid")
-    assert grid == 350
+    assert grid == "auto"  # the grid is chosen by measured error (tests/test_resolution.py)
     for n, phi in ((100, 0.12), (300, 0.36)):
         assert n * math.pi * R**2 == pytest.approx(phi, abs=5e-3)

@@ -105,8 +105,8 @@ def test_init_file_errors(tmp_path):
 @pytest.mark.parametrize("args, option", [
     (["suspension", "--n", "0"], "--n"),
     (["suspension", "--fraction", "0.6"], "--fraction"),
-    (["pair", "--distance", "2.1"], "--distance"),
-    (["wall", "--distance", "1.1"], "--distance"),
+    (["pair", "--distance", "2.05"], "--distance"),  # gap 0.0025 < the margin 0.00404
+    (["wall", "--distance", "1.05"], "--distance"),
     (["suspension", "--init", "/nonexistent.csv"], "--init"),
 ])
 def test_scene_bad_input(tmp_path, capsys, args, option):
@@ -146,4 +146,23 @@ def test_suspension_runs_with_contacts(tmp_path):
                  "--dt", "0.02", "--quiet", "--seed", "3", "--out", str(out)]) == 0
     d = read(out)
     assert d["position"]["value"].shape == (3, 30, 2)
-    assert np.all(d["observables"]["min_gap"]["value"] >= d["parameters"]["h"] - 1e-9)
+    assert np.all(d["observables"]["min_gap"]["value"] >= d["parameters"]["margin"] - 1e-9)
+
+
+@pytest.mark.parametrize("margin", [0.012, 0.002])
+def test_margin_is_honoured_by_placement_and_contacts(tmp_path, margin):
+    """--margin is the smallest gap of placement and of every step, whatever the grid (0.002 is a
+    tenth of a cell at grid 48: gaps under a cell, two circles cutting one element); the
+    margin binds (active contacts), and it is recorded."""
+    out = tmp_path / "m.h5"
+    assert main(["run", "suspension", "--grid", "48", "--radius", "0.05", "--fraction", "0.4", "--steps", "3",
+                 "--dt", "0.05", "--quiet", "--seed", "2", "--margin", str(margin), "--out", str(out)]) == 0
+    d = read(out)
+    assert d["parameters"]["margin"] == margin
+    box = Box(1.0, 1.0, (True, True))
+    x = d["position"]["value"]
+    gaps = [min_gap(box, Particles(x[k], 0.0, 1.0, 0.05)) for k in range(len(x))]
+    assert min(gaps) >= margin - 1e-9
+    assert np.all(d["observables"]["min_gap"]["value"] >= margin - 1e-9)
+    assert d["observables"]["active_contacts"]["value"].sum() > 0
+    assert min(gaps[1:]) < margin * 1.05  # some gap sits at the margin: the constraint is the margin, not h

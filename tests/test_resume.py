@@ -16,7 +16,7 @@ from squirm.io import read
 
 # 10 squirmers at 20 % area fraction, AB2 (history in the state), contacts on
 ARGS = ["run", "suspension", "--n", "10", "--radius", "0.08", "--grid", "40", "--dt", "0.03", "--steps", "8",
-        "--integrator", "ab2", "--seed", "3", "--quiet"]
+        "--integrator", "ab2", "--seed", "3", "--margin", "0.035", "--quiet"]  # margin: contacts within 8 steps
 
 
 @pytest.fixture(scope="module")
