@@ -12,7 +12,8 @@ runs suspensions instead (random placement, seed 0; each row in its own process,
 its peak memory is its own) and reports the median full step after a warm-up step
 (fluid solve split as the method reports it, contact projection, HDF5 output), and
 with ``--naive`` the naive baseline's step in the same process as a ratio, with the
-particle velocities of both paths compared.  ``--issue`` runs the performance
+particle velocities of both paths compared.  ``--accuracy-per-second``
+runs the accuracy-per-second issue's table (``accuracy_per_second``).  ``--issue`` runs the performance
 issue's whole table: N = 1, 150, 300, 450 at grid 350; grids 100, 200, 350, 500 at
 N = 150 (the baseline at grid 200); the contact QP alone against N; fitted exponents.
 """
@@ -172,6 +173,112 @@ def bench_suspension(grid: int, n: int, method: str, R: float, repeat: int, naiv
     return row
 
 
+def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.015, repeat: int = 3,
+                seed: int = 0) -> dict:
+    """One row of the accuracy-per-second table: the full step (fluid solve by phase, contacts,
+    HDF5 output) of ``scene`` (rheometer or suspension) with ``n`` disks of radius ``R``, the
+    grid (``auto`` or a number) and the solver, median over ``repeat`` steps after a warm-up
+    step; the particle velocities of the first measured step are kept for the comparison of
+    solver paths (``--compare``)."""
+    import resource
+
+    from squirm.contact import Contacts
+    from squirm.rheology import eta_app
+    from squirm.scenes import Common, rheometer, suspension
+
+    c = Common(grid=grid, radius=R, solver=solver, seed=seed)
+    sc = rheometer(c, n=n) if scene == "rheometer" else suspension(c, n=n)
+    t0 = time.perf_counter()
+    m = build_method(sc.box, c)
+    setup = time.perf_counter() - t0
+    contacts = Contacts(h=c.margin)
+    sim = Simulation(sc.box, sc.particles, m, c.dt, project=contacts)
+    step, out, cont, phases, V = [], [], [], {}, None
+    with tempfile.TemporaryDirectory() as d:
+        with Writer(f"{d}/b.h5", sc.box, sc.particles, {"grid": c.grid}) as w:
+            for k in range(repeat + 1):
+                t1 = time.perf_counter()
+                rec = sim.step()
+                t2 = time.perf_counter()
+                obs = {"step_time": rec.step_time, "min_gap": rec.min_gap}
+                if scene == "rheometer":
+                    obs["eta_app"] = eta_app(m.fluid, rec.solution.reaction, sc.box)
+                w.record(rec, obs)
+                w.flush()
+                t3 = time.perf_counter()
+                if k == 0:
+                    V = np.c_[rec.solution.v, rec.solution.omega].tolist()
+                    continue  # warm-up: numba compilation, first-touch allocations, OSQP set-up
+                step.append(t3 - t1)
+                out.append(t3 - t2)
+                cont.append(contacts.seconds)
+                for key, v in rec.solution.timings.items():
+                    phases.setdefault(key, []).append(v)
+    return {"scene": scene, "grid": c.grid, "grid_auto": c.grid_auto, "solver": solver, "n": len(sc.particles),
+            "R": R, "R_over_dx": R * c.grid, "margin": c.margin, "area_fraction": sc.extra["area_fraction"],
+            "n_dof": m.fluid.n_dof, "threads": int(os.environ.get("MKL_NUM_THREADS", os.cpu_count() or 1)),
+            "setup_s": setup, "step_s": float(np.median(step)), "steps_measured": len(step),
+            "contacts_s": float(np.median(cont)), "output_s": float(np.median(out)),
+            "phases_s": {k: float(np.median(v)) for k, v in phases.items()},
+            "peak_memory_GB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, "V_step0": V}
+
+
+def _scene_subprocess(args: str, env_threads: int | None = None) -> dict:
+    import subprocess
+    import sys
+
+    env = dict(os.environ)
+    if env_threads:
+        env.update(OMP_NUM_THREADS=str(env_threads), MKL_NUM_THREADS=str(env_threads), NUMBA_NUM_THREADS=str(env_threads))
+    r = subprocess.run([sys.executable, __file__, "--scene-row", args], capture_output=True, text=True, env=env)
+    if r.returncode:
+        raise SystemExit(f"row {args} failed:\n{r.stderr}")
+    return json.loads(r.stdout)
+
+
+def accuracy_per_second(repeat: int) -> dict:
+    """The accuracy-per-second issue's table: the 30 % rheometer (450 disks, R = 0.015) at the new
+    defaults (``--grid auto``, ``--solver pardiso``: the geometric nested dissection) against the
+    previous default (grid 350, PARDISO's METIS order and matching) and the same grid with the new
+    order, in the same run; the biperiodic suspension as a second row; the particle velocities of
+    each path against the previous one on the same configuration; two concurrent one-thread runs
+    against one two-thread run; the paper campaign (6 x 1600 steps) extrapolated."""
+    import subprocess
+    import sys
+
+    rows = {
+        "previous_default": _scene_subprocess(f"rheometer,350,pardiso-metis,{repeat}"),
+        "grid350_nd": _scene_subprocess(f"rheometer,350,pardiso,{repeat}"),
+        "new_default": _scene_subprocess(f"rheometer,auto,pardiso,{repeat}"),
+        "suspension_previous": _scene_subprocess(f"suspension,350,pardiso-metis,{repeat}"),
+        "suspension_new": _scene_subprocess(f"suspension,auto,pardiso,{repeat}"),
+    }
+
+    def dv(a, b):
+        A, B = np.array(rows[a]["V_step0"]), np.array(rows[b]["V_step0"])
+        return float(np.abs(A - B).max() / np.abs(B).max())
+
+    res = {"rows": rows,
+           "velocity_difference_nd_vs_metis_grid350": dv("grid350_nd", "previous_default"),
+           "ratio_step_previous_to_new": rows["previous_default"]["step_s"] / rows["new_default"]["step_s"],
+           "ratio_step_previous_to_grid350_nd": rows["previous_default"]["step_s"] / rows["grid350_nd"]["step_s"],
+           "campaign_6x1600_hours_previous": 6 * 1600 * rows["previous_default"]["step_s"] / 3600,
+           "campaign_6x1600_hours_new": 6 * 1600 * rows["new_default"]["step_s"] / 3600}
+    # throughput: two one-thread runs at once against one two-thread run (the row above)
+    cmd = [sys.executable, __file__, "--scene-row", f"rheometer,auto,pardiso,{repeat}"]
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) for _ in range(2)]
+    outs = [json.loads(p.communicate()[0]) for p in procs]
+    res["two_one_thread_runs"] = {"step_s": [o["step_s"] for o in outs], "wall_s": time.perf_counter() - t0}
+    one = rows["new_default"]["step_s"]
+    two = float(np.mean(res["two_one_thread_runs"]["step_s"]))
+    res["throughput_two_one_thread_over_one_two_thread"] = (2 / two) / (1 / one)
+    for r in rows.values():
+        r.pop("V_step0", None)
+    return res
+
+
 def bench_qp(ns, R: float = 0.015, seed: int = 0, repeat: int = 5):
     """The contact QP alone against N: random placement, velocities that drive every near
     pair into contact within one step (so every gap is a constraint and many are active)."""
@@ -253,13 +360,23 @@ def main():
     ap.add_argument("--issue", action="store_true", help="the performance issue's whole table")
     ap.add_argument("--cache", default=None, help="directory keeping finished suspension rows (resume)")
     ap.add_argument("--row", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--accuracy-per-second", action="store_true",
+                    help="the accuracy-per-second issue's table (README 'Accuracy per second')")
     a = ap.parse_args()
+    if a.scene_row:
+        sc, g, solver, rep = a.scene_row.split(",")
+        print(json.dumps(bench_scene(sc, g, solver, repeat=int(rep))))
+        return
     if a.row:
         g, n, meth, R, rep, nv = a.row.split(",")
         print(json.dumps(bench_suspension(int(g), int(n), meth, float(R), int(rep), bool(int(nv)))))
         return
     meta = {"version": __version__, "date": time.strftime("%Y-%m-%d"), "cores": os.cpu_count(),
             "memory_GB": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30}
+    if a.accuracy_per_second:
+        print(json.dumps({"benchmark": "accuracy_per_second", **meta, **accuracy_per_second(a.repeat)}, indent=1))
+        return
     if a.issue:
         print(json.dumps({"benchmark": "step_issue", **meta, **issue_table(a)}, indent=1))
         return

@@ -42,9 +42,38 @@ from . import mini, p2
 from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
 from .penalty import FlowSolution
-from .solvers import make_solver
+from .solvers import make_solver, resolved_solver
+from .sparse import merge_upper, scatter_add, symmetric_matvec
 
 P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
+
+
+def _group_sums(T, S, us, w, start, sizes, kv, mu, h, boundary=True):
+    """Sums over the points of each group (consecutive points ``start[g] ... + sizes[g]``):
+    ``Mp = (mu/h) sum w T T^t``, ``M = -sum w (S T^t + T S^t)``, ``fp = (mu/h) sum w T u_s``,
+    ``f = -sum w S u_s`` and ``Gb = (h / 2 mu^2) sum w S_v S_v^t`` (velocity rows only).
+
+    The groups are padded to the longest (zero weights) so that each sum is one batched
+    matrix product (BLAS) over the group's points and both components."""
+    ng, nl = len(start), T.shape[1]
+    pmax = int(sizes.max()) if ng else 0
+    k = np.arange(pmax)
+    idx = start[:, None] + k[None, :]
+    valid = k[None, :] < sizes[:, None]
+    idx = np.where(valid, idx, 0)
+    wq = np.where(valid, w[idx], 0.0)  # (ng, pmax)
+    Tg = T[idx].transpose(0, 2, 1, 3).reshape(ng, nl, 2 * pmax)  # (ng, nl, points x components)
+    Sg = S[idx].transpose(0, 2, 1, 3).reshape(ng, nl, 2 * pmax)
+    W = np.repeat(wq, 2, axis=1)[:, None, :]  # the weight of each (point, component) column
+    TW, SW = Tg * W, Sg * W
+    Mp = (mu / h) * (TW @ Tg.transpose(0, 2, 1))
+    ST = SW @ Tg.transpose(0, 2, 1)
+    M = -(ST + ST.transpose(0, 2, 1))
+    ug = (us[idx] * wq[:, :, None]).reshape(ng, 2 * pmax, 1)
+    fp = (mu / h) * (Tg @ ug)[:, :, 0]
+    f = -(Sg @ ug)[:, :, 0]
+    Gb = (h / (2 * mu**2)) * (SW[:, :kv] @ Sg[:, :kv].transpose(0, 2, 1)) if boundary else None
+    return Mp, M, fp, f, Gb
 
 
 @dataclass
@@ -64,12 +93,14 @@ class CutMoments:
 
 @dataclass
 class CutSystem:
-    """One configuration's constrained system ``A x = b`` (fixed DOFs as identity rows), the
-    unconstrained ``full_A, full_b`` (wall reactions) and the geometry the post-processing uses."""
+    """One configuration's constrained system ``A x = b`` (fixed DOFs as identity rows; ``A`` its
+    upper triangle, the symmetric matrix as PARDISO reads it), the unconstrained operator
+    ``full_A`` = (fluid block, the rest) and load ``full_b`` (wall reactions), and the geometry
+    the post-processing uses."""
 
     A: sp.csr_matrix
     b: np.ndarray
-    full_A: sp.csr_matrix
+    full_A: tuple
     full_b: np.ndarray
     fixed: np.ndarray
     disks: list
@@ -78,6 +109,9 @@ class CutSystem:
     cutq: CutMoments
     act_node: np.ndarray
     tm: dict
+    ghost_fid: np.ndarray | None = None
+    nitsche_el: np.ndarray | None = None  # the (element, particle) groups of the interface terms
+    nitsche_owner: np.ndarray | None = None
 
 
 class CutFEMMethod:
@@ -135,6 +169,8 @@ class CutFEMMethod:
             xr = np.vstack([xr, xr[en[:, 0]] + 0.5 * d])
         self.node_x = xr
         self.solver_name = solver
+        self.nd_order = True  # with PARDISO: the geometric nested dissection of ``_elimination_order``
+        self._nd = None
         self.pointwise = False  # cut elements from the per-point products (the benchmarks' naive path)
         self.solver = None
         self._pattern = None
@@ -232,17 +268,20 @@ class CutFEMMethod:
         pts = [cat(k)[order] for k in ("elem", "lam", "w", "phi", "r", "normal")] + [owner[order]]
         start = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
         ng, nq = len(start), len(key)
+        sizes = np.diff(np.append(start, nq))
         Mp, M = np.empty((ng, nl, nl)), np.empty((ng, nl, nl))  # penalty part (per unit gamma_N), the rest
         fp, f = np.empty((ng, nl)), np.empty((ng, nl))
         Gb = np.empty((ng, kv, kv)) if self.gamma_local is not None else None
-        G = 256  # groups per chunk (~3000 points): arrays that stay in cache, not GBs of temporaries
+        G = 512  # groups per chunk: padded arrays of a few MB, not GBs of temporaries
         for g0 in range(0, ng, G):
             g1 = min(g0 + G, ng)
             p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
-            parts = self._nitsche_points(particles, *(x[p0:p1] for x in pts), boundary=self.gamma_local is not None)
+            T, S, us, w = self._interface_factors(particles, *(x[p0:p1] for x in pts))
+            parts = _group_sums(T, S, us, w, start[g0:g1] - p0, sizes[g0:g1], kv, self.fluid.mu, self.h,
+                                boundary=Gb is not None)
             for out, q in zip((Mp, M, fp, f, Gb), parts):
                 if out is not None:
-                    out[g0:g1] = np.add.reduceat(q, start[g0:g1] - p0, axis=0)
+                    out[g0:g1] = q
         el = pts[0][start]
         gamma = self._gamma(el, Gb, Kcut, cut)
         M += gamma[:, None, None] * Mp
@@ -296,13 +335,13 @@ class CutFEMMethod:
             self._rigid = np.linalg.eigh(K)[1][:, :, :3]
         return self._rigid
 
-    def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner, boundary: bool = True):
-        """The interface terms' integrands times the weights, per point: the penalty matrix per
-        unit ``gamma_N`` and the rest (nq, nl, nl), the same split of the load (nq, nl), and
-        (``boundary``, else None) the matrix ``2 h (D(phi) n).(D(phi) n)`` of the velocity DOFs
-        (nq, kv, kv) that ``_gamma`` needs."""
+    def _interface_factors(self, particles, elem, lam, w, ang, r, n, owner):
+        """Per point of the interface: the trace ``T`` (nq, nl, 2) of the test functions ``w - W_i``
+        (velocity DOFs, then 0 for the pressure, then ``-W_i`` for the rigid ``V_i``), the
+        traction ``S`` (nq, nl, 2) of ``2 mu D(w) n - q n``, the slip ``u_s`` (nq, 2) and the
+        weights; every interface term is a weighted product of two of them."""
         F = self.fluid
-        mu, h = F.mu, self.h
+        mu = F.mu
         kv = len(self.vel_loc)
         nl = kv + 6
         phi, D, _ = self.basis_at(lam, F.G[elem])
@@ -320,21 +359,22 @@ class CutFEMMethod:
         T[:, kv + 4, 1] = -1.0
         T[:, kv + 5, 0] = r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
         T[:, kv + 5, 1] = -r[:, 0]
-        Tt = T.transpose(0, 2, 1)
-        ST = S @ Tt  # batched matmul (BLAS), several times faster than the equivalent einsum
-        wq = w[:, None, None]
-        Mp = (mu / h) * (T @ Tt) * wq
-        M = -(ST + ST.transpose(0, 2, 1)) * wq
-        Sv = S[:, :kv]
-        Gb = (h / (2 * mu**2)) * (Sv @ Sv.transpose(0, 2, 1)) * wq if boundary else None
         # the slip at the radial projection, made tangential to the discrete interface
         # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
         us = slip(ang, particles.theta[owner], particles.alpha[owner])
         tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
         us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
-        fp = (mu / h) * np.einsum("qki,qi->qk", T, us) * w[:, None]
-        f = -np.einsum("qki,qi->qk", S, us) * w[:, None]
-        return Mp, M, fp, f, Gb
+        return T, S, us, w
+
+    def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner, boundary: bool = True):
+        """The interface terms' integrands times the weights, per point (each point its own
+        group of ``_group_sums``): the penalty matrix per unit ``gamma_N`` and the rest (nq, nl,
+        nl), the same split of the load (nq, nl), and (``boundary``, else None) the matrix
+        ``2 h (D(phi) n).(D(phi) n)`` of the velocity DOFs (nq, kv, kv) that ``_gamma`` needs."""
+        T, S, us, w = self._interface_factors(particles, elem, lam, w, ang, r, n, owner)
+        nq = len(w)
+        return _group_sums(T, S, us, w, np.arange(nq), np.ones(nq, dtype=np.int64), len(self.vel_loc),
+                           self.fluid.mu, self.h, boundary)
 
     def face_stencils(self):
         """The ghost penalties' stencils: ``[(nodes (n_faces, k), DOF offsets), ...]``
@@ -417,16 +457,17 @@ class CutFEMMethod:
         return active_el, act_node, fixed, fixed_vals[first]
 
     def _system(self, fluid_data, nit, ghost_fid, b, fixed, fixed_vals):
-        """The constrained system ``(A, b)`` (fixed rows and columns replaced by the identity,
-        their couplings dropped from the pattern) and the unconstrained ``full_A`` (reactions)."""
+        """The constrained system ``(U, b)`` -- the upper triangle, fixed rows and columns
+        replaced by the identity and their couplings dropped from the pattern, in one merge
+        (``sparse.merge_upper``) -- and the unconstrained operator as ``(fluid, extra)``, the
+        fluid block with its data and the rest (rigid couplings, ghost penalties), for the
+        wall reactions."""
         F = self.fluid
         nf = F.n_dof
         N = len(b)
         el, owner, M, _ = nit
         kf = len(self.vel_loc) + 3  # fluid DOFs of an element; its block of M is in fluid_data
-        # the fluid operator as the leading block of an N x N matrix: no copy of its 27 M entries
-        indptr = np.concatenate([F.indptr, np.full(N - nf, F.indptr[-1], dtype=F.indptr.dtype)])
-        A = sp.csr_matrix((fluid_data, F.indices, indptr), shape=(N, N))
+        fluid = sp.csr_matrix((fluid_data, F.indices, F.indptr), shape=(nf, N))
         gf = F.edofs[el]
         gr = nf + 3 * owner[:, None] + np.arange(3)[None, :]
         r1 = np.concatenate([np.repeat(gf, 3, axis=1).ravel(), np.repeat(gr, kf, axis=1).ravel(),
@@ -435,23 +476,17 @@ class CutFEMMethod:
         v1 = np.concatenate([M[:, :kf, kf:].ravel(), M[:, kf:, :kf].ravel(), M[:, kf:, kf:].ravel()])
         r2, c2, v2 = self._ghost(ghost_fid)
         extra = sp.coo_matrix((np.concatenate([v1, v2]), (np.concatenate([r1, r2]), np.concatenate([c1, c2]))),
-                              shape=(N, N)).tocsr()
-        A = (A + extra).tocsr()
-        A.sort_indices()
+                              shape=(N, N)).tocsr()  # sums duplicates, sorted indices
+        extra.sort_indices()
         gvec = np.zeros(N)
         gvec[fixed] = fixed_vals
-        full_A = A
-        b = b - A @ gvec
+        b = b - extra @ gvec
+        b[:nf] -= fluid @ gvec
         keep = np.ones(N, dtype=bool)
         keep[fixed] = False
-        row = np.repeat(np.arange(N), np.diff(A.indptr))
-        col = A.indices
-        data = np.where(keep[row] & keep[col], A.data, 0.0)
-        data[(row == col) & ~keep[row]] = 1.0  # every fixed DOF is a fluid DOF: its diagonal is stored
-        A = sp.csr_matrix((data, col.copy(), A.indptr.copy()), shape=(N, N))  # full_A keeps its arrays
-        A.eliminate_zeros()
+        U = merge_upper(N, fluid, extra, keep)
         b[fixed] = fixed_vals
-        return A, b, full_A
+        return U, b, (fluid, extra)
 
     def assemble(self, particles: Particles) -> "CutSystem":
         """The constrained system of configuration ``particles`` and what its post-processing needs."""
@@ -478,8 +513,10 @@ class CutFEMMethod:
         kv = len(self.vel_loc) + 3
         elems = np.concatenate([inside, cut])
         # element-local parts: inside elements removed, cut elements' fluid part, Nitsche fluid block
-        fluid_data = F.data + F.scatter(np.concatenate([elems, el]), np.concatenate(
-            [-F.C_loc[et[inside]], Ccut - F.C_loc[et[cut]], M[:, :kv, :kv]]))
+        fluid_data = F.data.copy()
+        scatter_add(fluid_data, F.elem_idx[inside], -F.C_loc[et[inside]])
+        scatter_add(fluid_data, F.elem_idx[cut], Ccut - F.C_loc[et[cut]])
+        scatter_add(fluid_data, F.elem_idx[el], M[:, :kv, :kv])
         g = np.concatenate([F.edofs[el], nf + 3 * owner[:, None] + np.arange(3)[None, :]], axis=1)
         b = np.bincount(g.ravel(), weights=f.ravel(), minlength=N).astype(float)
         ghost_fid = self._ghost_faces(cut, inside)
@@ -488,7 +525,7 @@ class CutFEMMethod:
         full_b = b.copy()
         A, b, full_A = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
         tm["assembly"] = time.perf_counter() - t0
-        return CutSystem(A, b, full_A, full_b, fixed, disks, inside, cut, cutq, act_node, tm)
+        return CutSystem(A, b, full_A, full_b, fixed, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner)
 
     def nitsche_negative_eigenvalues(self, particles: Particles) -> int:
         """Number of negative eigenvalues of the velocity block (fluid velocities and the rigid
@@ -507,7 +544,7 @@ class CutFEMMethod:
         keep[S.fixed] = False
         keep[2 * nv:nf] = False  # pressure
         idx = np.nonzero(keep)[0]
-        Au = sp.triu(S.A[idx][:, idx]).tocsr()
+        Au = S.A[idx][:, idx].tocsr()  # a principal submatrix of the upper triangle: upper
         ps = PyPardisoSolver(mtype=-2)
         ps.set_iparm(1, 1)
         ps.set_iparm(2, 3)
@@ -538,8 +575,12 @@ class CutFEMMethod:
         if (self.solver is None or self._pattern is None or not (
                 self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
                 and np.array_equal(self._pattern[1], A.indices))):
-            self.solver = make_solver(self.solver_name, A.indptr, A.indices, N)
-            self._pattern = (A.indptr.copy(), A.indices.copy())
+            perm = None
+            if self.nd_order and resolved_solver(self.solver_name) == "pardiso":
+                perm = self._elimination_order(S, n)
+                tm["ordering"] = time.perf_counter() - t0
+            self.solver = make_solver(self.solver_name, A.indptr, A.indices, N, upper=True, perm=perm)
+            self._pattern = (A.indptr, A.indices)
         self.solver.factorize(A.data)
         tm["factorize"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -548,8 +589,9 @@ class CutFEMMethod:
 
         t0 = time.perf_counter()
         nv = F.nv
-        residual = float(np.linalg.norm(A @ x - b) / max(np.linalg.norm(b), 1e-300))
-        reaction = (full_A @ x - full_b)[:nf]
+        residual = float(np.linalg.norm(symmetric_matvec(A, x) - b) / max(np.linalg.norm(b), 1e-300))
+        fluid, extra = full_A
+        reaction = fluid @ x + (extra @ x)[:nf] - full_b[:nf]
         if self.p2:
             u_b = None
         else:
@@ -575,6 +617,66 @@ class CutFEMMethod:
         sol = FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
         sol.active_nodes = act_node
         return sol
+
+    def _nd_setup(self):
+        """What the elimination order needs of the mesh, once: the nodes' coordinates in quarter
+        cells, the node and kind of every fluid DOF, and where each face lies."""
+        F = self.fluid
+        sm = F.smesh
+        q = 4  # quarter cells: vertices, edge midpoints (and crisscross centres) are whole numbers
+        nx, ny = sm.nx, sm.ny
+        X = np.round(q * self.node_x[:, 0] / sm.dx).astype(np.int64)
+        Y = np.round(q * self.node_x[:, 1] / sm.dy).astype(np.int64)
+        per = sm.box.periodic
+        if per[0]:
+            X %= q * nx
+        if per[1]:
+            Y %= q * ny
+        nv, nf = F.nv, F.n_dof
+        dof_node = np.concatenate([np.arange(nv), np.arange(nv), np.arange(nf - 2 * nv)])
+        dof_kind = np.concatenate([np.zeros(2 * nv, dtype=np.int64), np.ones(nf - 2 * nv, dtype=np.int64)])
+        fc = self.faces
+        e0 = fc.elems[:, 0]
+        t = sm.t
+        a, b = t[fc.ends[:, 0, 0], e0], t[fc.ends[:, 0, 1], e0]
+        mid = 0.5 * (sm.p[:, a] + sm.p[:, b])
+        mx = np.round(q * mid[0] / sm.dx).astype(np.int64)
+        my = np.round(q * mid[1] / sm.dy).astype(np.int64)
+        if per[0]:
+            mx %= q * nx
+        if per[1]:
+            my %= q * ny
+        vertical = np.abs(fc.normal[:, 0]) > 1 - 1e-9  # the face lies on the line x = const
+        horizontal = np.abs(fc.normal[:, 1]) > 1 - 1e-9
+        self._nd = dict(X=X, Y=Y, q=q, Lx=q * nx, Ly=q * ny, per=per, dof_node=dof_node, dof_kind=dof_kind,
+                        mx=mx, my=my, vertical=vertical, horizontal=horizontal)
+
+    def _elimination_order(self, S: "CutSystem", n: int) -> np.ndarray:
+        """The elimination order of this step's system (``ordering.py``): the geometric nested
+        dissection with separators that avoid this step's ghost-penalty faces, the nodes those
+        faces couple across a separator lifted into it, and each particle's ``V_i`` after the
+        smallest subtree holding its cut elements."""
+        from .ordering import dissect, dof_order, lift_crossings, rigid_blocks
+
+        if self._nd is None:
+            self._nd_setup()
+        d = self._nd
+        fid = S.ghost_fid
+        v, hz = fid[d["vertical"][fid]], fid[d["horizontal"][fid]]
+        D = dissect(d["X"], d["Y"], d["q"], d["Lx"], d["Ly"], *d["per"],
+                    faces=((d["mx"][v], d["my"][v]), (d["my"][hz], d["mx"][hz])))
+        nodes = self.face_stencils()[1][0][fid]  # the velocity nodes each ghost face couples
+        k = nodes.shape[1]
+        p, r = np.triu_indices(k, 1)
+        block = lift_crossings(D, D.block, nodes[:, p].ravel(), nodes[:, r].ravel())
+        kv = len(self.vel_loc) // 2
+        el, owner = S.nitsche_el, S.nitsche_owner
+        enodes = self.fluid.edofs[el, :kv]
+        order = np.argsort(owner, kind="stable")
+        starts = np.searchsorted(owner[order], np.arange(n))
+        ends = np.append(starts[1:], len(order))
+        coupled = [enodes[order[a:b]].ravel() for a, b in zip(starts, ends)]
+        return dof_order(D, d["dof_node"], d["dof_kind"], rigid_blocks(D, coupled, block), block)
 
     def _fill_interiors(self, u, particles, v, omega, disks):
         """Nodal velocities inside the disks set to the particle's motion ``v + omega e_z x r + u_theta``

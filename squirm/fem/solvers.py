@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-BACKENDS = ("auto", "pardiso", "superlu")
+BACKENDS = ("auto", "pardiso", "pardiso-metis", "superlu")
 
 
 def _threads() -> int:
@@ -35,12 +35,18 @@ def _threads() -> int:
 
 
 class _Base:
+    """``upper``: the pattern (and every ``data``) is the upper triangle of the symmetric matrix
+    already; otherwise the full matrix, whose upper triangle is taken here."""
     name = "base"
 
-    def __init__(self, indptr, indices, n):
+    def __init__(self, indptr, indices, n, upper: bool = False):
         self.indptr, self.indices, self.n = indptr, indices, n
-        rows = np.repeat(np.arange(n), np.diff(indptr))
-        self.upper = indices >= rows
+        self.given_upper = upper
+        if upper:
+            self.upper = None
+        else:
+            rows = np.repeat(np.arange(n), np.diff(indptr))
+            self.upper = indices >= rows
         self.n_factor = 0
 
     def factorize(self, data):  # pragma: no cover - interface
@@ -54,7 +60,10 @@ class SuperLUSolver(_Base):
     name = "superlu"
 
     def factorize(self, data):
-        A = sp.csc_matrix(sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n)))
+        A = sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        if self.given_upper:
+            A = A + sp.triu(A, 1).T
+        A = sp.csc_matrix(A)
         self._lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
         self.n_factor += 1
 
@@ -65,15 +74,18 @@ class SuperLUSolver(_Base):
 class PardisoSolver(_Base):
     name = "pardiso"
 
-    def __init__(self, indptr, indices, n):
-        super().__init__(indptr, indices, n)
+    def __init__(self, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None):
+        super().__init__(indptr, indices, n, upper)
         from pypardiso.pardiso_wrapper import PyPardisoSolver
 
-        up = self.upper
-        rows = np.repeat(np.arange(n), np.diff(indptr))
-        counts = np.bincount(rows[up], minlength=n)
-        self.u_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-        self.u_indices = indices[up].astype(np.int32)
+        if upper:
+            self.u_indptr, self.u_indices = indptr.astype(np.int32), indices.astype(np.int32)
+        else:
+            up = self.upper
+            rows = np.repeat(np.arange(n), np.diff(indptr))
+            counts = np.bincount(rows[up], minlength=n)
+            self.u_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+            self.u_indices = indices[up].astype(np.int32)
         ps = PyPardisoSolver(mtype=-2)
         ps.set_iparm(1, 1)  # user parameters
         ps.set_iparm(2, 3)  # nested dissection (METIS, OpenMP-parallel: 1.3x faster analysis, benchmarks/cut_assembly.py)
@@ -83,11 +95,17 @@ class PardisoSolver(_Base):
         ps.set_iparm(13, 1)  # weighted matching
         ps.set_iparm(34, _threads())  # reproducible results (CNR) for this thread count
         ps.set_iparm(35, 0)  # one-based (pypardiso adds 1)
+        if perm is not None:  # the caller's elimination order (cutfem: ordering.py), no matching
+            ps.perm = np.ascontiguousarray(perm + 1, dtype=np.int32)  # the unknown eliminated k-th
+            ps.set_iparm(5, 1)
+            ps.set_iparm(11, 0)
+            ps.set_iparm(13, 0)
         self._ps = ps
         self._analysed = False
 
     def _mat(self, data):
-        return sp.csr_matrix((data[self.upper], self.u_indices, self.u_indptr), shape=(self.n, self.n))
+        d = data if self.upper is None else data[self.upper]
+        return sp.csr_matrix((d, self.u_indices, self.u_indptr), shape=(self.n, self.n))
 
     def factorize(self, data):
         A = self._mat(data)
@@ -125,7 +143,11 @@ def pardiso_available() -> bool:
 
 
 def resolved_solver(name: str) -> str:
-    """The backend ``name`` stands for (``auto``: PARDISO when MKL loads, else SuperLU)."""
+    """The backend ``name`` stands for (``auto``: PARDISO when MKL loads, else SuperLU).
+
+    ``pardiso``: with the method's own elimination order where it has one (cut-FEM's
+    geometric nested dissection, ``ordering.py``), else PARDISO's; ``pardiso-metis``:
+    always PARDISO's METIS order with weighted matching (the reference direct solve)."""
     if name not in BACKENDS:
         raise ValueError(f"unknown solver {name!r}")
     if name == "auto":
@@ -133,7 +155,11 @@ def resolved_solver(name: str) -> str:
     return name
 
 
-def make_solver(name: str, indptr, indices, n):
-    """The solver ``name`` (see ``resolved_solver``)."""
+def make_solver(name: str, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None):
+    """The solver ``name`` (see ``resolved_solver``) for the pattern ``indptr, indices`` (the upper
+    triangle of the symmetric matrix if ``upper``, else the whole matrix); ``perm``: an
+    elimination order for ``pardiso`` (ignored by the others)."""
     name = resolved_solver(name)
-    return (PardisoSolver if name == "pardiso" else SuperLUSolver)(indptr, indices, n)
+    if name == "superlu":
+        return SuperLUSolver(indptr, indices, n, upper)
+    return PardisoSolver(indptr, indices, n, upper, perm if name == "pardiso" else None)

@@ -1,0 +1,230 @@
+"""A fill-reducing elimination order built once per mesh: geometric nested dissection.
+
+The box's mesh is a structured grid, and every grid line is a separator of its element
+graph (an element lies on one side of it; its nodes on that side or on the line).  So the
+nodes are ordered by recursive bisection along grid lines, each cut the shorter separator
+(two lines across a periodic direction: a loop needs both), children before their separator
+(a postorder), down to leaves of a few nodes.  Within each block (a leaf or a separator)
+the velocity unknowns come before the pressures, so that every pressure pivot is
+eliminated after velocities it is coupled to: its Schur complement ``-B A^-1 B^T`` is
+nonzero, and the saddle point needs no pivoting across blocks (no weighted matching).
+
+Per step only the rigid unknowns ``V_i`` are placed: each with the smallest subtree that
+holds every node coupled to it, after that subtree's separator (``rigid_blocks``).  What
+changes from step to step -- which elements are cut, the ghost-penalty faces, the fixed
+DOFs -- changes the pattern, not the order, so a step needs only the symbolic
+factorisation of the given order (``PardisoSolver`` with ``perm``), not a new ordering and
+matching (measured in benchmarks/step.py and the README, "Accuracy per second").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LEAF = 16  # nodes per leaf block
+
+
+@dataclass
+class Dissection:
+    """``block[a]``: the tree node holding node ``a``; ``post[T]``: the postorder index of tree
+    node ``T``; ``parent[T]`` (-1 at the root); ``lo[T], hi[T]``: the range of postorder
+    indices of the subtree of ``T`` (``hi[T] = post[T]``)."""
+
+    block: np.ndarray
+    post: np.ndarray
+    parent: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+SHIFT = 3  # separator lines are chosen among the middle one and this many cells either side
+
+
+def _line_index(axis_faces):
+    """``{line: sorted positions along it}`` of the coupling faces lying on grid lines."""
+    line, along = axis_faces
+    out = {}
+    if len(line):
+        order = np.lexsort((along, line))
+        line, along = line[order], along[order]
+        cuts = np.nonzero(np.diff(line))[0] + 1
+        for seg_l, seg_a in zip(np.split(line, cuts), np.split(along, cuts)):
+            out[int(seg_l[0])] = seg_a
+    return out
+
+
+def dissect(X: np.ndarray, Y: np.ndarray, cell: int, Lx: int, Ly: int, wrap_x: bool, wrap_y: bool,
+            leaf: int = LEAF, faces=None) -> Dissection:
+    """Nested dissection of nodes at integer coordinates ``X, Y`` (grid lines at multiples of
+    ``cell``; ``Lx, Ly`` the periods of wrapping directions).
+
+    ``faces = ((x_line, y_along), (y_line, x_along))``: faces lying on grid lines whose
+    couplings reach across them (the ghost-penalty faces); each separator is the line with
+    the fewest of them within ``SHIFT`` cells of the middle, since each one lifts nodes
+    into the separator (``lift_crossings``)."""
+    n = len(X)
+    block = np.full(n, -1, dtype=np.int64)
+    parent, post = [], []
+    counter = [0]
+    index = [_line_index(f) for f in faces] if faces is not None else [{}, {}]
+    X, Y = X.copy(), Y.copy()
+    for axis, (wrap, L) in enumerate(((wrap_x, Lx), (wrap_y, Ly))):
+        if not wrap or not index[axis]:
+            continue
+        half = (L // (2 * cell)) * cell
+        tot = lambda line: len(index[axis].get(int(line % L), ()))  # noqa: E731
+        k = min(range(-SHIFT, SHIFT + 1), key=lambda k: (tot(k * cell) + tot(k * cell + half), abs(k)))
+        s0 = (k * cell) % L
+        C = X if axis == 0 else Y
+        C[:] = (C - s0) % L
+        index[axis] = {(line - s0) % L: a for line, a in index[axis].items()}
+
+    def crossings(axis, line, lo, hi):
+        a = index[axis].get(int(line))
+        if a is None:
+            return 0
+        return int(np.searchsorted(a, hi, side="right") - np.searchsorted(a, lo, side="left"))
+
+    def split_line(axis, c, other, lo, hi):
+        """The grid line strictly inside [lo, hi] near the middle with the fewest crossing faces
+        along ``other`` (the region's extent in the other direction), or None."""
+        m = int(round((lo + hi) / 2 / cell)) * cell
+        best, score = None, None
+        olo, ohi = other.min(), other.max()
+        for k in range(SHIFT + 1):
+            for cand in ((m,) if k == 0 else (m - k * cell, m + k * cell)):
+                if lo < cand < hi:
+                    sc = (crossings(axis, cand, olo, ohi), k)
+                    if score is None or sc < score:
+                        best, score = cand, sc
+            if score is not None and score[0] == 0:
+                break
+        return best
+
+    # explicit stack (postorder without recursion): (nodes, wrap_x, wrap_y, parent id, state)
+    stack = [(np.arange(n), wrap_x, wrap_y, -1, None)]
+    while stack:
+        nodes, wx, wy, par, kids = stack.pop()
+        if kids is not None:  # children done: this node's own block comes now
+            tid = kids
+            post[tid] = counter[0]
+            counter[0] += 1
+            continue
+        tid = len(parent)
+        parent.append(par)
+        post.append(-1)
+        sep, children = None, []
+        if len(nodes) > leaf:
+            x, y = X[nodes], Y[nodes]
+            ex = Lx if wx else x.max() - x.min()
+            ey = Ly if wy else y.max() - y.min()
+            # the axis whose separator is shorter: a wrapping direction needs two lines (the box
+            # periodic in x only is a cylinder, cut first across its height by one line); on a
+            # tie the wrapping axis (its pieces stop wrapping), else the longer extent
+            cost0, cost1 = (2 if wx else 1) * ey, (2 if wy else 1) * ex
+            first = 0 if (cost0, -wx, -ex) <= (cost1, -wy, -ey) else 1
+            for axis in ((0, 1) if first == 0 else (1, 0)):
+                c, wrap, L = (x, wx, Lx) if axis == 0 else (y, wy, Ly)
+                other = y if axis == 0 else x
+                if wrap:  # the coordinates were shifted so that lines 0 and L/2 cross the fewest faces
+                    half = (L // (2 * cell)) * cell
+                    s = (c == 0) | (c == half)
+                    parts = [(c > 0) & (c < half), (c > half)]
+                else:
+                    mid = split_line(axis, c, other, c.min(), c.max())
+                    if mid is None:
+                        continue
+                    s = c == mid
+                    parts = [c < mid, c > mid]
+                sep = nodes[s]
+                nw = (False, wy) if axis == 0 else (wx, False)
+                children = [(nodes[p], *nw) for p in parts if p.any()]
+                break
+        if sep is None:  # a leaf: all its nodes are its block
+            block[nodes] = tid
+            stack.append((None, None, None, None, tid))
+            continue
+        block[sep] = tid
+        stack.append((None, None, None, None, tid))  # after the children
+        for ch, cwx, cwy in children:
+            stack.append((ch, cwx, cwy, tid, None))
+    parent = np.array(parent, dtype=np.int64)
+    post = np.array(post, dtype=np.int64)
+    # subtree ranges: a subtree occupies the postorder indices [lo, post]
+    lo = post.copy()
+    order = np.argsort(post)  # children have smaller postorder than parents
+    for t in order:
+        p = parent[t]
+        if p >= 0 and lo[t] < lo[p]:
+            lo[p] = lo[t]
+    return Dissection(block, post, parent, lo, post.copy())
+
+
+def _is_ancestor(d: Dissection, t: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Whether tree node ``t`` is ``u`` or one of its ancestors (elementwise)."""
+    pu = d.post[u]
+    return (d.lo[t] <= pu) & (pu <= d.hi[t])
+
+
+def lca(d: Dissection, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The lowest common ancestors of tree nodes ``a`` and ``b`` (elementwise)."""
+    t = a.copy()
+    todo = ~_is_ancestor(d, t, b)
+    while todo.any():
+        t[todo] = d.parent[t[todo]]
+        todo[todo] = ~_is_ancestor(d, t[todo], b[todo])
+    return t
+
+
+def lift_crossings(d: Dissection, block: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """The node blocks with every coupling ``(i[k], j[k])`` between nodes of unrelated subtrees
+    removed by lifting node ``i[k]`` into the separator of their lowest common ancestor.
+
+    The grid lines separate the element graph, but a ghost penalty on a face lying on a
+    line couples the two elements' far nodes across it, and one such coupling joins two
+    sibling subtrees: elimination then fills both.  The lifted nodes are few (those of
+    the cut elements' faces on separator lines)."""
+    block = block.copy()
+    for _ in range(8):
+        a, b = block[i], block[j]
+        bad = ~(_is_ancestor(d, a, b) | _is_ancestor(d, b, a))
+        if not bad.any():
+            return block
+        t = lca(d, a[bad], b[bad])
+        nodes, first = np.unique(i[bad], return_index=True)
+        block[nodes] = t[first]
+    raise RuntimeError("couplings across separators remain after 8 lifts")  # pragma: no cover
+
+
+def rigid_blocks(d: Dissection, coupled: list[np.ndarray], block: np.ndarray | None = None) -> np.ndarray:
+    """For each rigid body, the postorder index of the smallest subtree holding all the nodes
+    ``coupled[i]`` (its block comes right after that subtree's separator)."""
+    block = d.block if block is None else block
+    out = np.empty(len(coupled), dtype=np.int64)
+    for i, nodes in enumerate(coupled):
+        if not len(nodes):  # couples to nothing: anywhere will do, the root's block
+            out[i] = d.post.max()
+            continue
+        pos = d.post[block[nodes]]
+        a, b = pos.min(), pos.max()
+        t = block[nodes[np.argmin(pos)]]
+        while not (d.lo[t] <= a and d.hi[t] >= b):
+            t = d.parent[t]
+        out[i] = d.post[t]
+    return out
+
+
+def dof_order(d: Dissection, dof_node: np.ndarray, dof_kind: np.ndarray, rigid_post: np.ndarray,
+              block: np.ndarray | None = None) -> np.ndarray:
+    """The elimination order (the unknown eliminated k-th, PARDISO's ``perm`` minus one): fluid
+    DOFs (node ``dof_node``, kind 0 velocity, 1 pressure) by the block of their node
+    (``block``, default ``d.block``), velocities before pressures; the 3 unknowns of each
+    rigid body after the block ``rigid_post``."""
+    block = d.block if block is None else block
+    nfl = len(dof_node)
+    nr = len(rigid_post)
+    blk = np.concatenate([d.post[block[dof_node]], np.repeat(rigid_post, 3)])
+    kind = np.concatenate([dof_kind, np.full(3 * nr, 2)])
+    return np.lexsort((np.arange(nfl + 3 * nr), kind, blk))

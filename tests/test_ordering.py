@@ -1,0 +1,91 @@
+"""The geometric nested dissection (``squirm/fem/ordering.py``) and the solve it orders."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from squirm.fem.cutfem import CutFEMMethod
+from squirm.fem.fluid import FluidOperator
+from squirm.fem.mesh import structured_mesh
+from squirm.fem.ordering import _is_ancestor, dissect, lift_crossings
+from squirm.fem.solvers import pardiso_available
+from squirm.geometry import Box, Particles
+from squirm.placement import random_placement
+
+needs_mkl = pytest.mark.skipif(not pardiso_available(), reason="MKL PARDISO not available")
+BOXES = {"rheometer": Box(1.0, 1.0, (True, False), (-0.5, 0.5)), "biperiodic": Box()}
+
+
+def dense(box, grid, mesh="diagonal", n=14, R=0.07, seed=4):
+    F = FluidOperator(structured_mesh(box, grid, mesh), element="p2")
+    rng = np.random.default_rng(seed)
+    x = random_placement(box, n, R, 0.004, rng)  # 0.004: a fifth of a cell at grid 50
+    return F, Particles(x, rng.uniform(0, 2 * np.pi, n), 1.0, R)
+
+
+def related(D, block, i, j):
+    a, b = block[i], block[j]
+    return _is_ancestor(D, a, b) | _is_ancestor(D, b, a)
+
+
+@pytest.mark.parametrize("name", list(BOXES))
+@pytest.mark.parametrize("mesh", ["diagonal", "crisscross"])
+def test_grid_lines_separate_the_element_graph_and_lifting_the_ghost_couplings(name, mesh):
+    """Every coupling of the fluid operator joins nodes of related subtrees (grid lines are
+    separators), and after ``lift_crossings`` so does every coupling of the step's system,
+    ghost penalties included; without the lift some do not (the test can fail)."""
+    F, P = dense(BOXES[name], 40, mesh)
+    m = CutFEMMethod(F)
+    S = m.assemble(P)
+    m._nd_setup()
+    d = m._nd
+    node = d["dof_node"]
+    D = dissect(d["X"], d["Y"], d["q"], d["Lx"], d["Ly"], *d["per"])
+    bg = F.matrix(F.data).tocoo()
+    assert related(D, D.block, node[bg.row], node[bg.col]).all()
+    U = S.A[:F.n_dof, :F.n_dof].tocoo()
+    i, j = node[U.row], node[U.col]
+    assert not related(D, D.block, i, j).all()
+    block = lift_crossings(D, D.block, i, j)
+    assert related(D, block, i, j).all()
+
+
+@needs_mkl
+@pytest.mark.parametrize("name", list(BOXES))
+@pytest.mark.parametrize("mesh", ["diagonal", "crisscross"])
+def test_ordered_solve_equals_the_direct_solve(name, mesh):
+    """The fast path (geometric order, no matching) and PARDISO with its own METIS order and
+    weighted matching solve the same system: the particle velocities agree to 1e-8 relative
+    (the issue's criterion; measured 1e-13), and so do the wall reactions."""
+    F, P = dense(BOXES[name], 50, mesh)
+    sols = {}
+    for solver in ("pardiso", "pardiso-metis"):
+        sols[solver] = CutFEMMethod(F, solver=solver).solve(P)
+    V = {k: np.c_[s.v, s.omega] for k, s in sols.items()}
+    ref = V["pardiso-metis"]
+    assert np.abs(V["pardiso"] - ref).max() < 1e-8 * np.abs(ref).max()
+    assert sols["pardiso"].residual < 1e-12
+    if name == "rheometer":  # wall reactions (eta_app); in the biperiodic box they are round-off
+        r = sols["pardiso-metis"].reaction
+        assert np.abs(sols["pardiso"].reaction - r).max() < 1e-8 * np.abs(r).max()
+    assert "ordering" in sols["pardiso"].timings and "ordering" not in sols["pardiso-metis"].timings
+
+
+@needs_mkl
+def test_superlu_fallback_solves_the_same_system():
+    """SciPy's SuperLU (no MKL) on the same system, pressure nodes inside the disks included:
+    their rows are the identity (an empty row made SuperLU's factor exactly singular)."""
+    F, P = dense(BOXES["rheometer"], 30, n=5, R=0.1)
+    a, b = (CutFEMMethod(F, solver=s).solve(P) for s in ("superlu", "pardiso-metis"))
+    Va, Vb = np.c_[a.v, a.omega], np.c_[b.v, b.omega]
+    assert np.abs(Va - Vb).max() < 1e-8 * np.abs(Vb).max()
+
+
+def test_dissection_is_a_permutation_with_children_before_parents():
+    X, Y = np.meshgrid(np.arange(0, 80, 2), np.arange(0, 81, 2), indexing="ij")
+    X, Y = X.ravel(), Y.ravel()
+    D = dissect(X, Y, 4, 80, 80, True, False)
+    assert (D.block >= 0).all()
+    child = D.parent >= 0
+    assert (D.post[child] < D.post[D.parent[child]]).all()
+    assert sorted(D.post) == list(range(len(D.post)))
