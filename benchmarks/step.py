@@ -184,7 +184,7 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
 
     from squirm.contact import Contacts
     from squirm.rheology import eta_app
-    from squirm.scenes import Common, rheometer, suspension
+    from squirm.scenes import Common, build_method, rheometer, suspension
 
     c = Common(grid=grid, radius=R, solver=solver, seed=seed)
     sc = rheometer(c, n=n) if scene == "rheometer" else suspension(c, n=n)
