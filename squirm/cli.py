@@ -33,7 +33,6 @@ out = Console()
 
 # -- options every scene shares (one place: DESIGN §6) ---------------------------
 Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (README 'Accuracy per second'). Paper: 350.")]
-GridNumber = Annotated[int, typer.Option("--grid", help="Mesh cells per unit length; cell size dx = 1/grid [box units]. Paper: 350.")]
 Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol, rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin), in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|.")]
 Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
 Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
@@ -50,7 +49,7 @@ Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bar and no sum
 MeshOpt = Annotated[str, typer.Option("--mesh", help="Mesh pattern: diagonal (one diagonal per square, the paper's) or crisscross (four triangles per square).")]
 CutRule = Annotated[str, typer.Option("--cut-rule", help="Integration of cut elements: subcell (linear level set on sub-triangles) or indicator (disk indicator at the quadrature points).")]
 Subcells = Annotated[int, typer.Option(help="Sub-triangles per edge of a cut element for --cut-rule subcell.")]
-Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (PARDISO if MKL loads, else SuperLU), pardiso, superlu.")]
+Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (pardiso if MKL loads, else superlu), pardiso (cutfem: squirm's grid-line nested-dissection order, no per-step METIS or matching), pardiso-metis (PARDISO's METIS order and weighted matching every step: the reference), superlu (SciPy).")]
 SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity and pressure every N steps (0: never).")]
 
 
