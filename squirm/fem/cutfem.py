@@ -43,7 +43,7 @@ from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
 from .penalty import FlowSolution
 from .solvers import make_solver, resolved_solver
-from .sparse import merge_upper, scatter_add, symmetric_matvec
+from .sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symmetric_matvec
 
 P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
 
@@ -414,16 +414,8 @@ class CutFEMMethod:
 
     def _ghost(self, fid):
         """COO triplets of the ghost penalties on faces ``fid``."""
-        rows, cols, vals = [], [], []
-        for (nodes, offs), M in zip(self.face_stencils(), self._ghost_local(fid)):
-            g0 = nodes[fid]
-            k = g0.shape[1]
-            for off in offs:
-                g = g0 + off
-                rows.append(np.repeat(g, k, axis=1).ravel())
-                cols.append(np.tile(g, (1, k)).ravel())
-                vals.append(M.reshape(-1))
-        return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        parts = [(nodes[fid], offs, M) for (nodes, offs), M in zip(self.face_stencils(), self._ghost_local(fid))]
+        return stencil_triplets(parts)
 
     # -- solve -------------------------------------------------------------
     def _constraints(self, inside, cut):
@@ -475,9 +467,7 @@ class CutFEMMethod:
         c1 = np.concatenate([np.tile(gr, (1, kf)).ravel(), np.tile(gf, (1, 3)).ravel(), np.tile(gr, (1, 3)).ravel()])
         v1 = np.concatenate([M[:, :kf, kf:].ravel(), M[:, kf:, :kf].ravel(), M[:, kf:, kf:].ravel()])
         r2, c2, v2 = self._ghost(ghost_fid)
-        extra = sp.coo_matrix((np.concatenate([v1, v2]), (np.concatenate([r1, r2]), np.concatenate([c1, c2]))),
-                              shape=(N, N)).tocsr()  # sums duplicates, sorted indices
-        extra.sort_indices()
+        extra = coo_to_csr(N, np.concatenate([r1, r2]), np.concatenate([c1, c2]), np.concatenate([v1, v2]))
         gvec = np.zeros(N)
         gvec[fixed] = fixed_vals
         b = b - extra @ gvec

@@ -80,3 +80,79 @@ def merge_upper(n: int, a: sp.csr_matrix, e: sp.csr_matrix, keep: np.ndarray) ->
 def symmetric_matvec(U: sp.csr_matrix, x: np.ndarray) -> np.ndarray:
     """``A x`` for the symmetric ``A`` whose upper triangle is ``U``."""
     return U @ x + U.T @ x - U.diagonal() * x
+
+
+@numba.njit(cache=True)
+def _stencil_triplets(g0, off, M, rows, cols, vals, start):  # pragma: no cover - compiled
+    nfc, k = g0.shape
+    w = start
+    for f in range(nfc):
+        for a in range(k):
+            ra = g0[f, a] + off
+            for b in range(k):
+                rows[w] = ra
+                cols[w] = g0[f, b] + off
+                vals[w] = M[f, a, b]
+                w += 1
+    return w
+
+
+def stencil_triplets(parts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """COO triplets of local matrices ``M`` (nf, k, k) on the DOFs ``nodes + off`` (nf, k), for
+    every ``(nodes, offsets, M)`` of ``parts``, concatenated."""
+    total = sum(len(offs) * M.size for _, offs, M in parts)
+    rows = np.empty(total, dtype=np.int64)
+    cols = np.empty(total, dtype=np.int64)
+    vals = np.empty(total)
+    w = 0
+    for nodes, offs, M in parts:
+        g0 = np.ascontiguousarray(nodes, dtype=np.int64)
+        Mc = np.ascontiguousarray(M, dtype=np.float64)
+        for off in offs:
+            w = _stencil_triplets(g0, int(off), Mc, rows, cols, vals, w)
+    return rows, cols, vals
+
+
+@numba.njit(cache=True)
+def _coo_to_csr(n, rows, cols, vals):  # pragma: no cover - compiled
+    cnt = np.zeros(n + 1, np.int64)
+    for k in range(rows.size):
+        cnt[rows[k] + 1] += 1
+    for i in range(n):
+        cnt[i + 1] += cnt[i]
+    pos = cnt[:-1].copy()
+    c2 = np.empty(rows.size, np.int64)
+    v2 = np.empty(rows.size)
+    for k in range(rows.size):
+        r = rows[k]
+        p = pos[r]
+        c2[p] = cols[k]
+        v2[p] = vals[k]
+        pos[r] = p + 1
+    out_ptr = np.zeros(n + 1, np.int64)
+    out_c = np.empty(rows.size, np.int32)
+    out_v = np.empty(rows.size)
+    w = 0
+    for i in range(n):
+        a, b = cnt[i], cnt[i + 1]
+        if b > a:
+            order = np.argsort(c2[a:b], kind="mergesort")  # stable: duplicates summed in input order
+            last = -1
+            for t in order:
+                c = c2[a + t]
+                if c == last:
+                    out_v[w - 1] += v2[a + t]
+                else:
+                    out_c[w] = c
+                    out_v[w] = v2[a + t]
+                    w += 1
+                    last = c
+        out_ptr[i + 1] = w
+    return out_ptr, out_c[:w], out_v[:w]
+
+
+def coo_to_csr(n: int, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> sp.csr_matrix:
+    """The n x n CSR matrix of the triplets, duplicates summed, column indices sorted."""
+    ptr, c, v = _coo_to_csr(n, np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(cols, dtype=np.int64),
+                            np.ascontiguousarray(vals, dtype=np.float64))
+    return sp.csr_matrix((v, c, ptr), shape=(n, n))

@@ -1,0 +1,47 @@
+"""The compiled sparse bookkeeping (``squirm/fem/sparse.py``) against SciPy."""
+
+import numpy as np
+import scipy.sparse as sp
+
+from squirm.fem.sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symmetric_matvec
+
+
+def test_coo_to_csr_sums_duplicates_and_sorts_like_scipy():
+    rng = np.random.default_rng(0)
+    n, k = 50, 3000
+    r, c, v = rng.integers(0, n, k), rng.integers(0, n, k), rng.normal(size=k)
+    A = coo_to_csr(n, r, c, v)
+    B = sp.coo_matrix((v, (r, c)), shape=(n, n)).tocsr()
+    B.sort_indices()
+    assert np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)
+    assert np.abs(A.data - B.data).max() < 1e-12
+
+
+def test_merge_upper_is_the_constrained_upper_triangle():
+    """Upper triangle of a + e, every fixed row and column replaced by the identity."""
+    rng = np.random.default_rng(1)
+    n, na = 40, 30
+    a = sp.random(na, n, density=0.2, random_state=2, format="csr")
+    e = sp.random(n, n, density=0.1, random_state=3, format="csr")
+    a.sort_indices()
+    e.sort_indices()
+    keep = rng.random(n) > 0.2
+    U = merge_upper(n, a, e, keep)
+    full = sp.vstack([a, sp.csr_matrix((n - na, n))]).tocsr() + e
+    D = sp.diags(keep.astype(float))
+    want = sp.triu(D @ full @ D).toarray() + np.diag(~keep * 1.0)
+    assert np.abs(U.toarray() - want).max() < 1e-14
+    x = rng.normal(size=n)
+    S = want + np.triu(want, 1).T
+    assert np.abs(symmetric_matvec(U, x) - S @ x).max() < 1e-12
+
+
+def test_scatter_and_stencil_triplets():
+    out = np.zeros(5)
+    scatter_add(out, np.array([[0, 1], [1, 4]]), np.array([[1.0, 2.0], [3.0, 4.0]]))
+    assert out.tolist() == [1.0, 5.0, 0.0, 0.0, 4.0]
+    nodes = np.array([[0, 2]])
+    M = np.array([[[1.0, 2.0], [3.0, 4.0]]])
+    r, c, v = stencil_triplets([(nodes, [0, 10], M)])
+    assert r.tolist() == [0, 0, 2, 2, 10, 10, 12, 12] and c.tolist() == [0, 2, 0, 2, 10, 12, 10, 12]
+    assert v.tolist() == [1.0, 2.0, 3.0, 4.0] * 2
