@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 
-from .rheology import eta_eff
+from .rheology import describe_steady, eta_eff, steady_mean
 
 SHOWN = ("scene", "method", "element_used", "grid", "radius", "alpha", "eps", "dt", "integrator", "steps", "t_end",
-         "seed", "n_particles", "area_fraction", "passive", "wall_speed", "shear_rate", "phi", "distance", "h",
+         "seed", "n_particles", "area_fraction", "passive", "wall_speed", "shear_rate", "phi", "distance", "margin", "grid_auto", "h",
          "n_dof", "solver_backend", "code_version")
 
 
@@ -27,7 +27,7 @@ def info_rows(d: dict) -> list[tuple[str, str]]:
     obs = d["observables"]
     if "min_gap" in obs and K:
         g = obs["min_gap"]["value"]
-        rows.append(("smallest gap over the run (h)", f"{np.min(g):.4g} ({float(p.get('h', np.nan)):.4g})"))
+        rows.append(("smallest gap over the run (margin)", f"{np.min(g):.4g} ({float(p.get('margin', p.get('h', np.nan))):.4g})"))
     if "active_contacts" in obs and K:
         a = obs["active_contacts"]["value"]
         rows.append(("contact-active steps", f"{int((a > 0).sum())} of {K} (at most {int(a.max())} active)"))
@@ -38,6 +38,7 @@ def info_rows(d: dict) -> list[tuple[str, str]]:
         mean, err, used = eta_eff(obs["eta_app"]["value"])
         rows.append(("eta_eff (after the first 20 % of steps)",
                      f"{mean:.6f} +/- {err:.2g} ({used} samples)" if np.isfinite(err) else f"{mean:.6f}"))
+        rows.append(("eta_eff (steady window by MSER-5, correlated error)", describe_steady(steady_mean(obs["eta_app"]["value"]))))
     if d["fields"]:
         rows.append(("field snapshots", ", ".join(f"{k}: {len(v['step'])}" for k, v in d["fields"].items())))
     if K < planned:

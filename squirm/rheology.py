@@ -46,3 +46,65 @@ def eta_eff(series: np.ndarray, discard: float = 0.2, blocks: int = 10) -> tuple
     m = len(x) // nb
     means = x[: nb * m].reshape(nb, m).mean(axis=1)
     return float(x.mean()), float(means.std(ddof=1) / np.sqrt(nb)), len(x)
+
+
+def integrated_autocorrelation_time(x: np.ndarray, c: float = 5.0) -> float:
+    """``tau_int = 1/2 + sum_{t=1}^{M} rho(t)`` with Sokal's automatic window: the smallest ``M``
+    with ``M >= c tau_int(M)`` (Sokal 1997, "Monte Carlo methods in statistical mechanics",
+    §3).  ``rho`` is the normalised autocorrelation (FFT).  For uncorrelated samples 1/2; the
+    variance of the mean of ``n`` samples is ``2 tau_int var(x) / n``."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    n = len(x)
+    if n < 2 or not np.any(x):
+        return 0.5
+    f = np.fft.rfft(x, 2 * n)
+    acf = np.fft.irfft(f * np.conj(f))[:n]
+    rho = acf / acf[0]
+    tau = 0.5 + np.cumsum(rho[1:])
+    M = np.arange(1, n)
+    ok = np.nonzero(M >= c * tau)[0]
+    return float(max(0.5, tau[ok[0]] if ok.size else tau[-1]))
+
+
+def mser_start(x: np.ndarray, batch: int = 5) -> int:
+    """The end of the initial transient by MSER-5 (White 1997): over batch means of ``batch``
+    samples, the truncation ``d`` (at most half the series) minimising
+    ``sum_{j>d} (b_j - mean_{>d})^2 / (m - d)^2``, the squared standard error of what is kept."""
+    x = np.asarray(x, dtype=float)
+    m = len(x) // batch
+    if m < 4:
+        return 0
+    b = x[: m * batch].reshape(m, batch).mean(axis=1)
+    best, arg = np.inf, 0
+    for d in range(m // 2 + 1):
+        tail = b[d:]
+        s = ((tail - tail.mean()) ** 2).sum() / (m - d) ** 2
+        if s < best:
+            best, arg = s, d
+    return arg * batch
+
+
+def describe_steady(r: dict) -> str:
+    """One line of ``steady_mean``'s result, for summaries."""
+    if not r["n"] or not np.isfinite(r["stderr"]):
+        return f"{r['mean']:.6f}"
+    return (f"{r['mean']:.6f} +/- {r['stderr']:.2g} (from step {r['start']}: {r['n']} samples, tau_int "
+            f"{r['tau_int']:.1f} steps, {r['n_eff']:.0f} effective; its second half {r['mean_late']:.6f})")
+
+
+def steady_mean(series: np.ndarray) -> dict:
+    """``eta_eff`` over the detected steady window (``mser_start``) with the standard error of a
+    correlated series, ``sqrt(2 tau_int var / n)``; also the number of effective samples
+    ``n / (2 tau_int)`` and the mean of the second half of the window (how much the value
+    moves when the window starts later)."""
+    x = np.asarray(series, dtype=float)
+    if len(x) == 0:
+        return {"mean": float("nan"), "stderr": float("nan"), "start": 0, "n": 0, "tau_int": float("nan"),
+                "n_eff": 0.0, "mean_late": float("nan")}
+    start = mser_start(x)
+    w = x[start:]
+    tau = integrated_autocorrelation_time(w)
+    n = len(w)
+    err = float(np.sqrt(2 * tau * w.var(ddof=1) / n)) if n > 1 else float("nan")
+    return {"mean": float(w.mean()), "stderr": err, "start": int(start), "n": int(n), "tau_int": tau,
+            "n_eff": n / (2 * tau), "mean_late": float(w[n // 2:].mean())}

@@ -23,7 +23,7 @@ from .geometry import Particles
 from .io import Writer
 from .scenes import Scene, build_method
 from .squirmer import reference_speed, swim_direction
-from .rheology import eta_app, eta_eff
+from .rheology import describe_steady, eta_app, eta_eff, steady_mean
 from .stepper import Simulation, min_gap
 
 
@@ -257,7 +257,8 @@ def rheometer_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
             ("alpha (Phi)", f"{scene.extra['alpha_used']:.4g} ({scene.extra['phi']})"),
             ("eta_app: first / last", f"{eta[0]:.6f} / {eta[-1]:.6f}"),
             ("eta_eff (mean after the first 20 % of steps)",
-             f"{mean:.6f} +/- {err:.2g} (10 block means, {used} samples)" if np.isfinite(err) else f"{mean:.6f}")]
+             f"{mean:.6f} +/- {err:.2g} (10 block means, {used} samples)" if np.isfinite(err) else f"{mean:.6f}"),
+            ("eta_eff (steady window by MSER-5, correlated error)", describe_steady(steady_mean(eta)))]
     return rows + time_rows(result, scene)
 
 

@@ -89,3 +89,50 @@ def test_viscosity_command_runs_pairs_from_one_configuration(tmp_path, capsys):
 def test_viscosity_bad_input(tmp_path, capsys, args, option):
     assert main(["viscosity", *args, "--out", str(tmp_path / "v")]) == 2
     assert option in capsys.readouterr().err
+
+
+def _ar1(rng, phi, n, k):
+    e = rng.normal(size=(k, n))
+    x = np.empty((k, n))
+    x[:, 0] = e[:, 0] / np.sqrt(1 - phi**2)  # stationary from the start
+    for t in range(1, n):
+        x[:, t] = phi * x[:, t - 1] + e[:, t]
+    return x
+
+
+def test_correlated_standard_error_recovers_the_known_one():
+    """AR(1) with phi = 0.9: tau_int = (1 + phi) / (2 (1 - phi)) = 9.5 exactly, and the standard
+    error of the mean of n samples is sqrt((1 + phi)/(1 - phi) / (1 - phi^2) / n).  Over 200
+    series of 4000 samples the estimator's mean standard error is within 10 % of the exact one
+    and of the spread of the 200 means (the naive sqrt(var/n) is 4.4x too small, so the test
+    can fail); tau_int within 15 %."""
+    from squirm.rheology import integrated_autocorrelation_time, steady_mean
+
+    phi, n, k = 0.9, 4000, 200
+    x = _ar1(np.random.default_rng(7), phi, n, k)
+    exact = np.sqrt((1 + phi) / (1 - phi) / (1 - phi**2) / n)
+    est = np.array([np.sqrt(2 * integrated_autocorrelation_time(s) * s.var(ddof=1) / n) for s in x])
+    assert abs(est.mean() / exact - 1) < 0.10
+    assert abs(x.mean(axis=1).std(ddof=1) / exact - 1) < 0.15  # the spread itself, a check of the setup
+    taus = np.array([integrated_autocorrelation_time(s) for s in x[:50]])
+    assert abs(taus.mean() / 9.5 - 1) < 0.15
+    naive = np.sqrt(x[0].var() / n)
+    assert exact / naive > 3.5
+    r = steady_mean(x[0])
+    assert r["start"] <= n // 2 and r["n"] == n - r["start"] and r["stderr"] > 3 * naive * 0.9
+
+
+def test_steady_window_cuts_the_transient():
+    """A decaying start 20 exp(-t/100) on AR(1) noise (phi = 0.8): MSER-5 starts the window
+    after it has decayed into the noise (t = 210-300 over seeds 3-8), and the window's mean is
+    within 3 standard errors of the stationary mean 0, where the whole-series mean is 5-8
+    standard errors off."""
+    from squirm.rheology import steady_mean
+
+    n = 3000
+    t = np.arange(n)
+    x = _ar1(np.random.default_rng(3), 0.8, n, 1)[0] + 20 * np.exp(-t / 100)
+    r = steady_mean(x)
+    assert 150 <= r["start"] <= 600
+    assert abs(r["mean"]) < 3 * r["stderr"]
+    assert abs(x.mean()) > 3 * r["stderr"]
