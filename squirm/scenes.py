@@ -117,6 +117,12 @@ def _coarse_error(c: Common, cells: float) -> tuple[int, str]:
     return (d, table[d]) if d is not None else (int(cells), "not measured")
 
 
+def _check_radius(c: Common) -> None:
+    _finite("--radius", c.radius)
+    if not 0 < c.radius < 0.5:
+        raise InputError("--radius", f"must be in (0, 0.5) box units (got {c.radius})")
+
+
 def resolve_grid(c: Common, scene: str | None) -> None:
     """``--grid auto``: the cheapest measured resolution of ``scene`` meeting its error targets at
     ``--tol`` (``resolution.choose``), written into ``c.grid`` and recorded in ``c.grid_auto``;
@@ -129,9 +135,7 @@ def resolve_grid(c: Common, scene: str | None) -> None:
             _finite("--tol", c.tol)
             if not 0 < c.tol < 1:
                 raise InputError("--tol", f"must be in (0, 1), a fraction (got {c.tol:g})")
-            _finite("--radius", c.radius)
-            if not 0 < c.radius < 0.5:
-                raise InputError("--radius", f"must be in (0, 0.5) box units (got {c.radius})")
+            _check_radius(c)
             if scene is None:
                 raise InputError("--grid", "auto needs a scene; give a number of cells per unit length")
             if (c.method, element_of(c)) != ("cutfem", "p2"):
@@ -158,8 +162,7 @@ def check_common(c: Common, particles: bool = True, scene: str | None = None) ->
         _finite(option, value)
     if not 8 <= c.grid <= MAX_GRID:
         raise InputError("--grid", f"must be in [8, {MAX_GRID}] cells per unit length (got {c.grid})")
-    if not 0 < c.radius < 0.5:
-        raise InputError("--radius", f"must be in (0, 0.5) box units (got {c.radius})")
+    _check_radius(c)
     lo, hi = EPS_RANGE
     if not lo <= c.eps <= hi:
         raise InputError("--eps", f"must be in [{lo:g}, {hi:g}] (got {c.eps:g})")

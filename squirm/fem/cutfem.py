@@ -169,8 +169,7 @@ class CutFEMMethod:
             xr = np.vstack([xr, xr[en[:, 0]] + 0.5 * d])
         self.node_x = xr
         self.solver_name = solver
-        self.nd_order = True  # with PARDISO: the geometric nested dissection of ``_elimination_order``
-        self._nd = None
+        self._nd = None  # the mesh data of ``_elimination_order`` (``pardiso``), built on first use
         self.pointwise = False  # cut elements from the per-point products (the benchmarks' naive path)
         self.solver = None
         self._pattern = None
@@ -566,9 +565,10 @@ class CutFEMMethod:
                 self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
                 and np.array_equal(self._pattern[1], A.indices))):
             perm = None
-            if self.nd_order and resolved_solver(self.solver_name) == "pardiso":
+            if resolved_solver(self.solver_name) == "pardiso":
                 perm = self._elimination_order(S, n)
                 tm["ordering"] = time.perf_counter() - t0
+                t0 = time.perf_counter()  # "factorize": PARDISO's phases, not the order
             self.solver = make_solver(self.solver_name, A.indptr, A.indices, N, upper=True, perm=perm)
             self._pattern = (A.indptr, A.indices)
         self.solver.factorize(A.data)

@@ -165,7 +165,9 @@ class FluidOperator:
 
     def scatter(self, elems: np.ndarray, C: np.ndarray) -> np.ndarray:
         """Data array of ``sum_e`` of local matrices ``C`` (n_loc x n_loc) placed at elements ``elems``."""
-        return np.bincount(self.elem_idx[elems].ravel(), weights=C.reshape(-1), minlength=self.nnz)
+        from .sparse import scatter_add
+
+        return scatter_add(np.zeros(self.nnz), self.elem_idx[elems], C)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_dof, self.n_dof))
