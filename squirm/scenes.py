@@ -381,7 +381,13 @@ def scene_from_file(d: dict, t_end: float | None = None, steps: int | None = Non
     from .io import box_of
 
     box = box_of(d)
+    if not all(math.isfinite(v) and v > 0 for v in (box.Lx, box.Ly)):  # e.g. a truncated file read as zeros
+        raise InputError("--resume", f"the file's box is damaged (edges {box.Lx:g} x {box.Ly:g})")
     x0, theta0 = d.get("initial") or (d["position"]["value"][0], d["orientation"]["value"][0])
+    try:
+        check_configuration(box, np.asarray(x0, dtype=float).reshape(-1, 2), c.radius, c.margin)
+    except PlacementError as e:
+        raise InputError("--resume", f"the file's initial configuration is damaged: {e}") from None
     P = Particles(x0, theta0, d["alpha"], c.radius)
     for k in ("scene", "h", "dx", "n_dof", "solver_backend", "element_used", "mu", "n_particles", "code_version"):
         par.pop(k, None)
