@@ -29,14 +29,13 @@ LEAF = 16  # nodes per leaf block
 @dataclass
 class Dissection:
     """``block[a]``: the tree node holding node ``a``; ``post[T]``: the postorder index of tree
-    node ``T``; ``parent[T]`` (-1 at the root); ``lo[T], hi[T]``: the range of postorder
-    indices of the subtree of ``T`` (``hi[T] = post[T]``)."""
+    node ``T``; ``parent[T]`` (-1 at the root); ``lo[T] .. post[T]``: the range of postorder
+    indices of the subtree of ``T`` (a postorder puts ``T`` last in its subtree)."""
 
     block: np.ndarray
     post: np.ndarray
     parent: np.ndarray
     lo: np.ndarray
-    hi: np.ndarray
 
 
 SHIFT = 3  # separator lines are chosen among the middle one and this many cells either side
@@ -87,7 +86,7 @@ def dissect(X: np.ndarray, Y: np.ndarray, cell: int, Lx: int, Ly: int, wrap_x: b
             return 0
         return int(np.searchsorted(a, hi, side="right") - np.searchsorted(a, lo, side="left"))
 
-    def split_line(axis, c, other, lo, hi):
+    def split_line(axis, other, lo, hi):
         """The grid line strictly inside [lo, hi] near the middle with the fewest crossing faces
         along ``other`` (the region's extent in the other direction), or None."""
         m = int(round((lo + hi) / 2 / cell)) * cell
@@ -133,7 +132,7 @@ def dissect(X: np.ndarray, Y: np.ndarray, cell: int, Lx: int, Ly: int, wrap_x: b
                     s = (c == 0) | (c == half)
                     parts = [(c > 0) & (c < half), (c > half)]
                 else:
-                    mid = split_line(axis, c, other, c.min(), c.max())
+                    mid = split_line(axis, other, c.min(), c.max())
                     if mid is None:
                         continue
                     s = c == mid
@@ -159,13 +158,13 @@ def dissect(X: np.ndarray, Y: np.ndarray, cell: int, Lx: int, Ly: int, wrap_x: b
         p = parent[t]
         if p >= 0 and lo[t] < lo[p]:
             lo[p] = lo[t]
-    return Dissection(block, post, parent, lo, post.copy())
+    return Dissection(block, post, parent, lo)
 
 
 def _is_ancestor(d: Dissection, t: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Whether tree node ``t`` is ``u`` or one of its ancestors (elementwise)."""
     pu = d.post[u]
-    return (d.lo[t] <= pu) & (pu <= d.hi[t])
+    return (d.lo[t] <= pu) & (pu <= d.post[t])
 
 
 def lca(d: Dissection, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -210,7 +209,7 @@ def rigid_blocks(d: Dissection, coupled: list[np.ndarray], block: np.ndarray | N
         pos = d.post[block[nodes]]
         a, b = pos.min(), pos.max()
         t = block[nodes[np.argmin(pos)]]
-        while not (d.lo[t] <= a and d.hi[t] >= b):
+        while not (d.lo[t] <= a and d.post[t] >= b):
             t = d.parent[t]
         out[i] = d.post[t]
     return out
