@@ -46,15 +46,13 @@ def main():
     disks, _, _, cut = m._cut_geometry(P)
     t_moment = best(lambda: m._fluid_part_of_cut_elements(disks, cut), a.repeat)
     t_point = best(lambda: m._fluid_part_of_cut_elements(disks, cut, pointwise=True), a.repeat)
-    ps, A = m.solver._ps, m.solver._A
-    b = np.zeros((A.shape[0], 1))
+    ps, data = m.solver._ps, m.solver._data
     phase = {}
     for order in (2, 3):
         def analyse():
-            ps.free_memory(everything=True)
+            ps.free()
             ps.set_iparm(2, order)
-            ps.set_phase(11)
-            ps._call_pardiso(A, b)
+            ps.call(11, data)
         phase[order] = best(analyse, a.repeat)
     print(json.dumps({"benchmark": "cut_assembly", "version": __version__, "grid": a.grid, "n": a.n,
                       "cut_elements": int(len(cut)), "moments_s": t_moment, "pointwise_s": t_point,

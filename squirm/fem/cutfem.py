@@ -42,7 +42,7 @@ from . import mini, p2
 from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
 from .penalty import FlowSolution
-from .solvers import make_solver, resolved_solver
+from .solvers import Pardiso, make_solver, resolved_solver
 from .sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symmetric_matvec
 
 P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
@@ -528,8 +528,6 @@ class CutFEMMethod:
         + ghost`` is positive only if ``gamma_N`` beats the inverse constant of the cut elements,
         which the ghost penalty bounds (README "Dense suspensions").  Counted from the inertia of
         an LDL^T factorisation (PARDISO, Sylvester's law of inertia); needs MKL."""
-        from pypardiso.pardiso_wrapper import PyPardisoSolver
-
         F = self.fluid
         S = self.assemble(particles)
         nv, nf = F.nv, F.n_dof
@@ -538,16 +536,15 @@ class CutFEMMethod:
         keep[2 * nv:nf] = False  # pressure
         idx = np.nonzero(keep)[0]
         Au = S.A[idx][:, idx].tocsr()  # a principal submatrix of the upper triangle: upper
-        ps = PyPardisoSolver(mtype=-2)
-        ps.set_iparm(1, 1)
+        Au.sort_indices()
+        ps = Pardiso(-2, Au.indptr, Au.indices)
         ps.set_iparm(2, 3)
         ps.set_iparm(10, 13)
         ps.set_iparm(11, 0)  # no scaling and no matching: plain Bunch-Kaufman LDL^T, exact inertia
         ps.set_iparm(13, 0)
-        ps.set_phase(12)
-        ps._call_pardiso(Au, np.zeros((len(idx), 1)))
+        ps.call(12, Au.data)
         neg, perturbed = int(ps.iparm[22]), int(ps.iparm[13])
-        ps.free_memory(everything=True)
+        ps.free()
         if perturbed:  # pragma: no cover - a singular block: its inertia is not trustworthy
             raise RuntimeError(f"{perturbed} perturbed pivots in the velocity block")
         return neg

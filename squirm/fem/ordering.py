@@ -322,7 +322,7 @@ def metis_order(indptr: np.ndarray, indices: np.ndarray, keep: np.ndarray, verte
     keep = np.ascontiguousarray(keep, dtype=np.bool_)
     vertex = np.asarray(vertex, dtype=np.int64)
     in_graph = vertex >= 0
-    xadj, adj, wt, new = _node_graph(indptr.astype(np.int64), indices.astype(np.int64), keep & in_graph,
+    xadj, adj, wt, new = _node_graph(np.asarray(indptr), np.asarray(indices), keep & in_graph,
                                      np.where(in_graph, vertex, 0), int(n_vertices))
     # vertex weights: the kept unknowns of the vertex and of the edge nodes at its first end
     host = np.where(in_graph, vertex, ends[:, 0])

@@ -1,6 +1,6 @@
 """Sparse direct solvers for the symmetric indefinite system, one pattern per run.
 
-* ``pardiso``: MKL PARDISO (through pypardiso's ctypes binding) in symmetric
+* ``pardiso``: MKL PARDISO (``Pardiso``, a zero-copy ctypes binding; pypardiso locates MKL) in symmetric
   indefinite mode (``mtype = -2``) on the upper triangle.  The symbolic analysis
   (phase 11) is done once per pattern; each further solve on it only refactors
   numerically (phase 22) and substitutes (phase 33).  With PARDISO's own order
@@ -76,32 +76,88 @@ class SuperLUSolver(_Base):
         return self._lu.solve(b)
 
 
+@functools.lru_cache(maxsize=1)
+def _mkl_pardiso():
+    """MKL's ``pardiso`` entry point with its ctypes signature, located once per process
+    (by pypardiso, which also keeps the library loaded)."""
+    from pypardiso.pardiso_wrapper import PyPardisoSolver
+
+    return PyPardisoSolver()._mkl_pardiso
+
+
+class Pardiso:
+    """A minimal binding of MKL's ``pardiso`` for one matrix pattern, zero-based throughout
+    (``iparm[34] = 1``): the CSR arrays (int32) are handed to MKL as they are.  pypardiso's
+    own call copies and shifts both index arrays on every phase (3 x 2 copies of ~1.5e7
+    entries a step at the 30 % rheometer) and its constructor searches ``sys.prefix`` for the
+    MKL library each time (0.3 s); here the library is located once per process."""
+
+    def __init__(self, mtype: int, indptr: np.ndarray, indices: np.ndarray):
+        self._f = _mkl_pardiso()
+        self.mtype = mtype
+        self.n = len(indptr) - 1
+        self.indptr = np.ascontiguousarray(indptr, dtype=np.int32)
+        self.indices = np.ascontiguousarray(indices, dtype=np.int32)
+        self.pt = np.zeros(64, dtype=np.int64)
+        self.iparm = np.zeros(64, dtype=np.int32)
+        self.perm = np.zeros(max(self.n, 1), dtype=np.int32)
+        self.set_iparm(1, 1)  # user parameters
+        self.set_iparm(35, 1)  # zero-based ia, ja and perm
+
+    def set_iparm(self, i: int, value: int):
+        """``iparm(i) = value`` in the one-based numbering of MKL's documentation."""
+        self.iparm[i - 1] = value
+
+    def call(self, phase: int, data: np.ndarray | None, b: np.ndarray | None = None) -> np.ndarray:
+        """Run ``phase`` on the matrix with values ``data`` (the pattern's order); ``b``: the
+        right-hand side of a solve phase; returns the solution (zeros otherwise)."""
+        import ctypes
+
+        b = np.zeros(self.n) if b is None else np.ascontiguousarray(b, dtype=np.float64)
+        x = np.zeros_like(b)
+        err = ctypes.c_int32(0)
+        i32 = ctypes.POINTER(ctypes.c_int32)
+        f64 = ctypes.POINTER(ctypes.c_double)
+        data = np.zeros(1) if data is None else np.ascontiguousarray(data, dtype=np.float64)
+        self._f(self.pt.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)), ctypes.byref(ctypes.c_int32(1)),
+                ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(self.mtype)),
+                ctypes.byref(ctypes.c_int32(phase)), ctypes.byref(ctypes.c_int32(self.n)),
+                data.ctypes.data_as(f64), self.indptr.ctypes.data_as(i32), self.indices.ctypes.data_as(i32),
+                self.perm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(1)), self.iparm.ctypes.data_as(i32),
+                ctypes.byref(ctypes.c_int32(0)), b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
+        if err.value != 0:
+            raise RuntimeError(f"PARDISO failed in phase {phase} with error {err.value}")
+        return x
+
+    def free(self):
+        """Release all of MKL's memory for this matrix (phase -1)."""
+        if self.pt.any():
+            self.call(-1, None)
+            self.pt[:] = 0
+
+
 class PardisoSolver(_Base):
     name = "pardiso"
 
     def __init__(self, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None):
         super().__init__(indptr, indices, n, upper)
-        from pypardiso.pardiso_wrapper import PyPardisoSolver
-
         if upper:
-            self.u_indptr, self.u_indices = indptr.astype(np.int32), indices.astype(np.int32)
+            u_indptr, u_indices = indptr, indices
         else:
             up = self.upper
             rows = np.repeat(np.arange(n), np.diff(indptr))
             counts = np.bincount(rows[up], minlength=n)
-            self.u_indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-            self.u_indices = indices[up].astype(np.int32)
-        ps = PyPardisoSolver(mtype=-2)
-        ps.set_iparm(1, 1)  # user parameters
+            u_indptr = np.concatenate([[0], np.cumsum(counts)])
+            u_indices = indices[up]
+        ps = Pardiso(-2, u_indptr, u_indices)  # real symmetric indefinite, upper triangle
         ps.set_iparm(2, 3)  # nested dissection (METIS, OpenMP-parallel: 1.3x faster analysis, benchmarks/cut_assembly.py)
         ps.set_iparm(8, 2)  # iterative refinement steps
         ps.set_iparm(10, 8)  # pivot perturbation 1e-8
         ps.set_iparm(11, 1)  # scaling
         ps.set_iparm(13, 1)  # weighted matching
         ps.set_iparm(34, _threads())  # reproducible results (CNR) for this thread count
-        ps.set_iparm(35, 0)  # one-based (pypardiso adds 1)
         if perm is not None:  # the caller's elimination order (cutfem: ordering.py), no matching
-            ps.perm = np.ascontiguousarray(perm + 1, dtype=np.int32)  # the unknown eliminated k-th
+            ps.perm[:] = perm  # the unknown eliminated k-th
             ps.set_iparm(5, 1)
             ps.set_iparm(11, 0)
             ps.set_iparm(13, 0)
@@ -113,31 +169,22 @@ class PardisoSolver(_Base):
         self._ps = ps
         self._analysed = False
 
-    def _mat(self, data):
-        d = data if self.upper is None else data[self.upper]
-        return sp.csr_matrix((d, self.u_indices, self.u_indptr), shape=(self.n, self.n))
-
     def factorize(self, data):
-        A = self._mat(data)
-        b = np.zeros((self.n, 1))
+        d = data if self.upper is None else data[self.upper]
         if not self._analysed:
-            self._ps.set_phase(11)
-            self._ps._call_pardiso(A, b)
+            self._ps.call(11, d)
             self._analysed = True
-        self._ps.set_phase(22)
-        self._ps._call_pardiso(A, b)
+        self._ps.call(22, d)
         self.perturbed = int(self._ps.iparm[13])  # pivots PARDISO had to perturb (0: an exact LDL^T)
-        self._A = A
+        self._data = d
         self.n_factor += 1
 
     def solve(self, b):
-        self._ps.set_phase(33)
-        x = self._ps._call_pardiso(self._A, np.asfortranarray(b.reshape(-1, 1)))
-        return x.ravel()
+        return self._ps.call(33, self._data, np.ravel(b))
 
     def __del__(self):
         try:
-            self._ps.free_memory(everything=True)
+            self._ps.free()
         except Exception:
             pass
 
@@ -145,9 +192,7 @@ class PardisoSolver(_Base):
 @functools.lru_cache(maxsize=1)
 def pardiso_available() -> bool:
     try:
-        from pypardiso.pardiso_wrapper import PyPardisoSolver
-
-        PyPardisoSolver()
+        _mkl_pardiso()
         return True
     except Exception:
         return False

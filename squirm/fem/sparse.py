@@ -67,8 +67,8 @@ def merge_upper(n: int, a: sp.csr_matrix, e: sp.csr_matrix, keep: np.ndarray) ->
     by the identity: the constrained system as PARDISO's symmetric mode reads it."""
     u_ptr = np.zeros(n + 1, dtype=np.int64)
     z = np.zeros(0, dtype=np.int32)
-    args = (n, a.shape[0], a.indptr.astype(np.int64), a.indices.astype(np.int32), a.data,
-            e.indptr.astype(np.int64), e.indices.astype(np.int32), e.data, keep)
+    args = (n, a.shape[0], a.indptr.astype(np.int64), np.asarray(a.indices, dtype=np.int32), a.data,  # no copy
+            e.indptr.astype(np.int64), np.asarray(e.indices, dtype=np.int32), e.data, keep)
     _merge_upper(*args, True, u_ptr, z, np.zeros(0))
     np.cumsum(u_ptr, out=u_ptr)
     u_idx = np.empty(u_ptr[-1], dtype=np.int32)
