@@ -103,6 +103,7 @@ class Pardiso:
         self.perm = np.zeros(max(self.n, 1), dtype=np.int32)
         self.set_iparm(1, 1)  # user parameters
         self.set_iparm(35, 1)  # zero-based ia, ja and perm
+        self.msglvl = 0  # 1: MKL prints the statistics of each phase (times, memory) on stdout
 
     def set_iparm(self, i: int, value: int):
         """``iparm(i) = value`` in the one-based numbering of MKL's documentation."""
@@ -124,7 +125,7 @@ class Pardiso:
                 ctypes.byref(ctypes.c_int32(phase)), ctypes.byref(ctypes.c_int32(self.n)),
                 data.ctypes.data_as(f64), self.indptr.ctypes.data_as(i32), self.indices.ctypes.data_as(i32),
                 self.perm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(1)), self.iparm.ctypes.data_as(i32),
-                ctypes.byref(ctypes.c_int32(0)), b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
+                ctypes.byref(ctypes.c_int32(self.msglvl)), b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
         if err.value != 0:
             raise RuntimeError(f"PARDISO failed in phase {phase} with error {err.value}")
         return x
