@@ -74,6 +74,7 @@ def main():
     c = Common(grid=a.grid, radius=a.radius, method="cutfem", dt=0.2 / a.grid)
     scene = suspension(c, n=a.n)
     m = build_method(scene.box, c)
+    m.keep_factor = True  # step 0's factor preconditions the later steps
     sim = Simulation(scene.box, scene.particles, m, c.dt, project=Contacts(h=m.fluid.smesh.h))
     for _ in range(a.steps):
         m.solver = None  # every step its own factorisation object, kept in `systems`

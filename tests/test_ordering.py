@@ -112,6 +112,29 @@ def test_superlu_fallback_solves_the_same_system():
     assert np.abs(Va - Vb).max() < 1e-8 * np.abs(Vb).max()
 
 
+@needs_mkl
+@pytest.mark.parametrize("solver", ["pardiso", "superlu"])
+def test_factor_is_released_after_each_solve_and_the_analysis_reused(solver):
+    """After a solve the step's numerical factor is freed (the next step's assembly does not
+    hold it; 1.1 GB at the 30 % rheometer), a solver whose factor is gone refuses to solve, and
+    the same configuration again reuses the solver (its analysis) and gives the same velocities
+    bit for bit; ``keep_factor`` keeps it."""
+    F, P = dense(BOXES["rheometer"], 30, n=5, R=0.1)
+    m = CutFEMMethod(F, solver=solver)
+    a = m.solve(P)
+    s = m.solver
+    if solver == "pardiso":
+        with pytest.raises(RuntimeError, match="released"):
+            s.solve(np.zeros(s.n))
+    b = m.solve(P)
+    assert m.solver is s and s.n_factor == 2
+    assert np.array_equal(np.c_[a.v, a.omega], np.c_[b.v, b.omega])
+    m.keep_factor = True
+    m.solve(P)
+    x = m.solver.solve(np.ones(m.solver.n))
+    assert np.isfinite(x).all()
+
+
 def test_dissection_is_a_permutation_with_children_before_parents():
     X, Y = np.meshgrid(np.arange(0, 80, 2), np.arange(0, 81, 2), indexing="ij")
     X, Y = X.ravel(), Y.ravel()

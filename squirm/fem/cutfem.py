@@ -134,6 +134,7 @@ class CutFEMMethod:
     DEFAULTS = {"p2": (20.0, 0.01, 0.01), "mini": (20.0, 0.1, 0.1)}
     LOCAL = {"p2": 2.0}
     REFINE_ABOVE = 1e-12  # relative residual above which a solve is refined once
+    keep_factor = False  # True: the step's factor stays after ``solve`` (else freed: the next step's assembly does not hold it)
     GAMMA_MAX = 1e4  # slivers (lambda_T > 5e3): there the ghost penalty, not Nitsche, controls the element
 
     def __init__(self, fluid: FluidOperator, gamma_n: float | None = None, gamma_u: float | None = None,
@@ -584,6 +585,8 @@ class CutFEMMethod:
         if residual > self.REFINE_ABOVE:  # one step of iterative refinement (deterministic)
             x = x + self.solver.solve(r)
             residual = float(np.linalg.norm(b - symmetric_matvec(A, x)) / nb)
+        if not self.keep_factor:  # the factor is not needed after the solve
+            self.solver.release()
         tm["solve"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()

@@ -152,16 +152,21 @@ class FluidOperator:
         self.indices = S.indices.astype(np.int32)
         self.indptr = S.indptr.astype(np.int32)
         self.nnz = len(self.indices)
-        r = np.repeat(np.arange(n, dtype=np.int64), np.diff(self.indptr))
-        self._keys = r * n + self.indices
-        self.elem_idx = np.searchsorted(self._keys, rows * n + cols).astype(np.int32).reshape(-1, nl * nl)
+        self.elem_idx = np.searchsorted(self._pattern_keys(), rows * n + cols).astype(np.int32).reshape(-1, nl * nl)
+
+    def _pattern_keys(self) -> np.ndarray:
+        """``row * n_dof + col`` of every stored entry, increasing (CSR order); built when needed,
+        not kept (int64, 288 MB at the 30 % rheometer's grid)."""
+        r = np.repeat(np.arange(self.n_dof, dtype=np.int64), np.diff(self.indptr))
+        return r * self.n_dof + self.indices
 
     def lookup(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Positions in the data array of entries (rows, cols); -1 if not in the pattern."""
+        keys = self._pattern_keys()
         k = rows.astype(np.int64) * self.n_dof + cols
-        pos = np.searchsorted(self._keys, k)
+        pos = np.searchsorted(keys, k)
         pos = np.minimum(pos, self.nnz - 1)
-        return np.where(self._keys[pos] == k, pos, -1)
+        return np.where(keys[pos] == k, pos, -1)
 
     def scatter(self, elems: np.ndarray, C: np.ndarray) -> np.ndarray:
         """Data array of ``sum_e`` of local matrices ``C`` (n_loc x n_loc) placed at elements ``elems``."""
@@ -280,7 +285,6 @@ class FluidOperator:
         c = np.zeros(self.n_dof, dtype=bool)
         c[self.constraints.dofs] = True
         rows = np.repeat(np.arange(self.n_dof), np.diff(self.indptr))
-        self.row_of_entry = rows
         self.free_entry = ~(c[rows] | c[self.indices])
         self.diag_constrained = self.lookup(self.constraints.dofs, self.constraints.dofs)
         self.is_constrained = c

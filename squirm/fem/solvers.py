@@ -60,6 +60,10 @@ class _Base:
     def solve(self, b):  # pragma: no cover - interface
         raise NotImplementedError
 
+    def release(self):
+        """Free the numerical factor (the symbolic analysis of the pattern, where there is one,
+        is kept for the next ``factorize``); ``solve`` needs a new ``factorize`` after it."""
+
 
 class SuperLUSolver(_Base):
     name = "superlu"
@@ -74,6 +78,9 @@ class SuperLUSolver(_Base):
 
     def solve(self, b):
         return self._lu.solve(b)
+
+    def release(self):
+        self._lu = None
 
 
 @functools.lru_cache(maxsize=1)
@@ -169,6 +176,7 @@ class PardisoSolver(_Base):
             ps.set_iparm(8, 0)
         self._ps = ps
         self._analysed = False
+        self._data = None
 
     def factorize(self, data):
         d = data if self.upper is None else data[self.upper]
@@ -181,7 +189,15 @@ class PardisoSolver(_Base):
         self.n_factor += 1
 
     def solve(self, b):
+        if self._data is None:
+            raise RuntimeError("the factor was released: factorize again before solving")
         return self._ps.call(33, self._data, np.ravel(b))
+
+    def release(self):
+        """Phase 0: MKL frees L and U (1.1 GB at the 30 % rheometer) and keeps the analysis."""
+        if self._data is not None:
+            self._ps.call(0, None)
+            self._data = None
 
     def __del__(self):
         try:
