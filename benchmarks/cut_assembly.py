@@ -43,7 +43,7 @@ def main():
     x = random_placement(Box(), a.n, a.radius, np.sqrt(2) / a.grid, rng)
     P = Particles(x, rng.uniform(0, 2 * np.pi, a.n), 1.0, a.radius)
     m.solve(P)
-    disks, _, _, cut = m._cut_geometry(P)
+    disks, _, _, cut = m._cut_geometry(P, points=True)  # the per-point products need the points
     t_moment = best(lambda: m._fluid_part_of_cut_elements(disks, cut), a.repeat)
     t_point = best(lambda: m._fluid_part_of_cut_elements(disks, cut, pointwise=True), a.repeat)
     ps, data = m.solver._ps, m.solver._data

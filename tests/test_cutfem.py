@@ -130,13 +130,44 @@ def test_interactions_within_goal_of_the_extrapolated_value(case, tol):
 
 
 def test_moment_assembly_of_cut_elements_equals_the_pointwise_one():
-    """P2: the element moments reproduce the per-point products of the cut elements."""
+    """P2: the element moments (from the pieces' closed-form moments, the default, and from the
+    points) reproduce the per-point products of the cut elements."""
     m = cutfem(60)
     P = Particles([[0.31, 0.52], [0.7, 0.33]], [0.1, 2.0], 1.0, 0.07)
     disks, _, _, cut = m._cut_geometry(P)
+    assert disks[0].piece_M is not None and not disks[0].w.size  # the default keeps no points
+    pts, _, _, cut_p = m._cut_geometry(P, points=True)
+    assert np.array_equal(cut, cut_p)
     fast = m._fluid_part_of_cut_elements(disks, cut)
-    slow = m._fluid_part_of_cut_elements(disks, cut, pointwise=True)
+    from_points = m._fluid_part_of_cut_elements(pts, cut)
+    slow = m._fluid_part_of_cut_elements(pts, cut, pointwise=True)
     assert np.abs(fast - slow).max() <= 1e-12 * np.abs(slow).max()
+    assert np.abs(from_points - slow).max() <= 1e-12 * np.abs(slow).max()
+    with pytest.raises(ValueError, match="points"):
+        m._fluid_part_of_cut_elements(disks, cut, pointwise=True)
+
+
+def test_closed_form_piece_moments_equal_the_degree_4_rule():
+    """``int_piece lam_a lam_b`` in closed form against the degree-4 points of every piece of
+    two disks (degree 2: the rule is exact), and the element moments of both paths."""
+    from squirm.fem.cutcell import _piece_points, _subtriangles, piece_moments
+
+    rng = np.random.default_rng(1)
+    pieces = rng.dirichlet(np.ones(3), size=(50, 3))  # random triangles in barycentric coordinates
+    lam, w = _piece_points(pieces)
+    by_points = np.einsum("kq,kqa,kqb->kab", w.reshape(50, -1), lam.reshape(50, -1, 3), lam.reshape(50, -1, 3))
+    assert np.abs(piece_moments(pieces) - by_points).max() < 1e-15
+    whole = piece_moments(_subtriangles(1))[0]  # the element itself: |T| (1 + delta_ab) / 12
+    assert np.allclose(whole, (1 + np.eye(3)) / 12, rtol=0, atol=1e-16)
+    m = cutfem(60)
+    P = Particles([[0.31, 0.52], [0.7, 0.33]], [0.1, 2.0], 1.0, 0.07)
+    disks, _, _, cut = m._cut_geometry(P)
+    pts, _, _, _ = m._cut_geometry(P, points=True)
+    a, b = m._cut_moments(disks, cut), m._cut_moments(pts, cut)
+    assert np.array_equal(a.el, b.el)
+    assert np.abs(a.M - b.M).max() < 1e-13 * np.abs(b.M).max()
+    for q, r in zip(disks, pts):  # |B_h|, the biperiodic gauge's disk areas
+        assert abs(q.area - r.w.sum()) < 1e-14 * r.w.sum() and abs(q.area - np.pi * 0.07**2) < 1e-3 * q.area
 
 
 @pytest.mark.parametrize("element", ["p2", "mini"])
@@ -150,7 +181,7 @@ def test_fluid_integrals_from_moments_equal_the_pointwise_quadrature(element):
     F = FluidOperator(structured_mesh(Box(), 40), element=element)
     m = CutFEMMethod(F)
     P = Particles([[0.31, 0.42], [0.7, 0.66]], [0.3, 2.0], 1.0, 0.1)
-    disks, _, inside, cut = m._cut_geometry(P)
+    disks, _, inside, cut = m._cut_geometry(P, points=True)
     cq = m._cut_moments(disks, cut)
     active = np.ones(F.smesh.n_elements, dtype=bool)
     active[inside] = False

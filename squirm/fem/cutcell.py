@@ -42,6 +42,9 @@ class DiskQuadrature:
     seg_elem: np.ndarray | None = None  # the discrete interface: segments (subcell rule) ...
     seg_lam: np.ndarray | None = None  # ... with barycentric end points (k, 2, 3) in seg_elem
     seg_centre: np.ndarray | None = None  # (k, 2) image centre of each segment
+    piece_elem: np.ndarray | None = None  # ``moments=True``: the cut element of each piece of T ∩ B_h ...
+    piece_M: np.ndarray | None = None  # ... and its moments int_piece lam_a lam_b (k, 3, 3), instead of points
+    area: float = 0.0  # |B_h|: the sum of the weights (the inside elements and the pieces' moments, sum_ab M_ab)
 
 
 @lru_cache(maxsize=8)
@@ -126,6 +129,18 @@ def _piece_points(pieces: np.ndarray):
     return lam, w
 
 
+def piece_moments(pieces: np.ndarray) -> np.ndarray:
+    """``int_piece lam_a lam_b / |T|`` (k, 3, 3) of pieces (k, 3, 3) given by the barycentric
+    coordinates ``P_ia`` of their vertices: ``(|piece| / |T|) (P^t P + s s^t) / 12`` with
+    ``s_a = sum_i P_ia``, exact for the affine ``lam`` (so equal to the degree-4 rule of
+    ``_piece_points`` up to round-off) and six times cheaper than its points."""
+    e1 = pieces[:, 1, 1:] - pieces[:, 0, 1:]
+    e2 = pieces[:, 2, 1:] - pieces[:, 0, 1:]
+    frac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    sp = pieces.sum(axis=1)
+    return (frac / 12.0)[:, None, None] * (np.einsum("kia,kib->kab", pieces, pieces) + sp[:, :, None] * sp[:, None, :])
+
+
 def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
     box = smesh.box
     shifts = []
@@ -140,14 +155,18 @@ def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
     return [c + np.array([sx, sy]) for sx in shifts[0] for sy in shifts[1]]
 
 
-def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4) -> DiskQuadrature:
+def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4,
+                    moments: bool = False) -> DiskQuadrature:
     """Quadrature of ``B(c, R)`` over the mesh (see module docstring).
 
     ``V_all`` (ne, 3, 2) and ``area_all`` (ne,) are the element vertices and areas.
+    ``moments`` (subcell rule): no points; the moments ``int_piece lam_a lam_b`` of each piece
+    of the cut elements instead (``piece_moments``), all that cut-FEM's P2 assembly needs.
     """
     if rule not in RULES:
         raise ValueError(f"unknown cut-cell rule {rule!r}")
     parts = []
+    piece_e, piece_M = [], []
     inside_all, cut_all = [], []
     seg_e, seg_l, seg_c = [], [], []
     for ci in _images(smesh, np.asarray(c, dtype=float), R):
@@ -169,15 +188,11 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
             continue
         dist = R - np.sqrt(np.einsum("ekd,ekd->ek", V - ci, V - ci))
         inside = (dist >= 0).all(axis=1)
-        # whole elements
         ei = cand[inside]
-        lam_i = np.tile(QUAD4_L, (len(ei), 1))
-        w_i = (area_all[ei][:, None] * QUAD4_W[None, :]).ravel()
-        elem_i = np.repeat(ei, len(QUAD4_W))
-        # cut elements: linear level set on m^2 sub-triangles
         ec = cand[~inside]
         inside_all.append(ei)
         cut_all.append(ec)
+        # cut elements: linear level set on m^2 sub-triangles
         Vc = V[~inside]
         sub = _subtriangles(m)  # (ns, 3, 3)
         ns = sub.shape[0]
@@ -188,8 +203,16 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         seg_e.append(ec[sown // ns])
         seg_l.append(segs)
         seg_c.append(np.broadcast_to(ci, (len(sown), 2)))
-        lam_c, frac = _piece_points(pieces)
         pe = ec[owner // ns]
+        if moments:
+            piece_e.append(pe)
+            piece_M.append(area_all[pe][:, None, None] * piece_moments(pieces))
+            continue
+        # whole elements
+        lam_i = np.tile(QUAD4_L, (len(ei), 1))
+        w_i = (area_all[ei][:, None] * QUAD4_W[None, :]).ravel()
+        elem_i = np.repeat(ei, len(QUAD4_W))
+        lam_c, frac = _piece_points(pieces)
         elem_c = np.repeat(pe, len(QUAD4_W))
         w_c = frac * area_all[elem_c]
         lam = np.concatenate([lam_i, lam_c])
@@ -200,13 +223,20 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
     ids = lambda lst: np.concatenate(lst) if lst else np.zeros(0, dtype=np.int64)  # noqa: E731
     if not parts:
         z = np.zeros(0)
+        pM = np.concatenate(piece_M) if piece_M else np.zeros((0, 3, 3))
+        inside = ids(inside_all)
         return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)),
-                              ids(inside_all), ids(cut_all), ids(seg_e), np.zeros((0, 2, 3)), np.zeros((0, 2)))
+                              inside, ids(cut_all), ids(seg_e),
+                              np.concatenate(seg_l) if seg_l else np.zeros((0, 2, 3)),
+                              np.concatenate(seg_c) if seg_c else np.zeros((0, 2)),
+                              ids(piece_e) if moments else None, pM if moments else None,
+                              float(area_all[inside].sum() + pM.sum()))
     elem = np.concatenate([p[0] for p in parts])
+    w = np.concatenate([p[2] for p in parts])
     return DiskQuadrature(
         elem,
         np.concatenate([p[1] for p in parts]),
-        np.concatenate([p[2] for p in parts]),
+        w,
         np.concatenate([p[3] for p in parts]),
         np.concatenate([np.broadcast_to(p[4], (len(p[0]), 2)) for p in parts]),
         ids(inside_all),
@@ -214,4 +244,5 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         ids(seg_e),
         np.concatenate(seg_l) if seg_l else np.zeros((0, 2, 3)),
         np.concatenate(seg_c) if seg_c else np.zeros((0, 2)),
+        area=float(w.sum()),
     )

@@ -80,7 +80,8 @@ def _group_sums(T, S, us, w, start, sizes, kv, mu, h, boundary=True):
 class CutMoments:
     """Quadrature points of ``T ∩ B_h`` in the cut elements, sorted by element (``start``:
     the first point of each element ``el``), the moments ``M`` (len(el), 3, 3) and the
-    ids of the active (not inside) elements."""
+    ids of the active (not inside) elements.  Built from the pieces' moments (no points):
+    ``elem`` and ``start`` index the pieces, ``lam`` and ``w`` are None."""
 
     elem: np.ndarray
     lam: np.ndarray
@@ -178,13 +179,19 @@ class CutFEMMethod:
         self._pattern = None
 
     # -- geometry ----------------------------------------------------------
-    def _cut_geometry(self, particles: Particles):
+    def _cut_geometry(self, particles: Particles, points: bool | None = None):
+        """Each disk's quadrature (``cutcell.disk_quadrature``) and interface segments, and the
+        elements inside a disk and cut by one.  ``points``: quadrature points (for the per-point
+        products: mini, ``pointwise``); else (P2, the default) only the moments of the cut
+        elements' pieces, which are all the assembly needs."""
         F = self.fluid
         R = particles.R
+        if points is None:
+            points = self.pointwise or not self.p2
         disks, arcs = [], []
         inside, cut = [], []
         for i, c in enumerate(particles.x):
-            q = disk_quadrature(F.smesh, F.V, F.area, c, R, "subcell", self.m)
+            q = disk_quadrature(F.smesh, F.V, F.area, c, R, "subcell", self.m, moments=not points)
             a = segment_quadrature(q, F.V, F.G, self.n_gauss)
             disks.append(q)
             arcs.append(a)
@@ -197,7 +204,18 @@ class CutFEMMethod:
     # -- assembly ----------------------------------------------------------
     def _cut_moments(self, disks, cut) -> "CutMoments":
         """The disks' quadrature points in cut elements, grouped by element, and the
-        moments ``M_ab = int_{T∩B_h} lam_a lam_b`` of each cut element that has points."""
+        moments ``M_ab = int_{T∩B_h} lam_a lam_b`` of each cut element that has points (from the
+        pieces' closed-form moments when the disks carry no points: then no points are kept)."""
+        if disks and disks[0].piece_M is not None:
+            elem = np.concatenate([q.piece_elem for q in disks])
+            Mp = np.concatenate([q.piece_M for q in disks])
+            order = np.argsort(elem, kind="stable")
+            elem, Mp = elem[order], Mp[order]
+            none = np.zeros(0, dtype=np.int64)
+            if not elem.size:
+                return CutMoments(none, None, None, none, none, np.zeros((0, 3, 3)))
+            start = np.concatenate([[0], np.nonzero(np.diff(elem))[0] + 1])
+            return CutMoments(elem, None, None, start, elem[start], np.add.reduceat(Mp, start, axis=0))
         elem = np.concatenate([q.elem for q in disks]) if disks else np.zeros(0, dtype=np.int64)
         lam = np.concatenate([q.lam for q in disks]) if disks else np.zeros((0, 3))
         w = np.concatenate([q.w for q in disks]) if disks else np.zeros(0)
@@ -240,6 +258,8 @@ class CutFEMMethod:
             A = 2 * mu * np.einsum("eab,eaki,ebli->ekl", M, Dv, Dv, optimize=True)
             B = np.einsum("eab,ebk->eak", M, divv)
         else:
+            if lam is None:
+                raise ValueError("per-point products need the disks' points: _cut_geometry(particles, points=True)")
             _, D, div = self.basis_at(lam, F.G[elem])
             wD = D * w[:, None, None]
             A = 2 * mu * np.add.reduceat(np.einsum("qki,qli->qkl", wD, D), start, axis=0)
@@ -606,7 +626,7 @@ class CutFEMMethod:
             # interiors move as v_i + omega_i x r + u_theta, of mean v_i; their areas are the
             # quadrature's, so that fluid + interiors measure exactly |Omega| and a constant
             # shift of the solution is removed exactly
-            areas = np.array([q.w.sum() for q in disks])
+            areas = np.array([q.area for q in disks])
             mean = self._fluid_integral(u, u_b, cutq)
             mean = (mean + areas @ v) / F.smesh.box.area
             u -= mean
