@@ -147,6 +147,28 @@ def test_moment_assembly_of_cut_elements_equals_the_pointwise_one():
         m._fluid_part_of_cut_elements(disks, cut, pointwise=True)
 
 
+def test_group_sums_equal_the_sums_written_out():
+    """``cutfem._group_sums`` (compiled, upper halves mirrored) against the formulas of its
+    docstring as plain einsums, group by group, on random factors with groups of 1-7 points."""
+    from squirm.fem.cutfem import _group_sums
+
+    rng = np.random.default_rng(3)
+    sizes = rng.integers(1, 8, size=40)
+    start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    nq, nl, kv, mu, h = int(sizes.sum()), 18, 12, 1.3, 0.02
+    T, S = rng.normal(size=(nq, nl, 2)), rng.normal(size=(nq, nl, 2))
+    us, w = rng.normal(size=(nq, 2)), rng.uniform(0.1, 1.0, nq)
+    Mp, M, fp, f, Gb = _group_sums(T, S, us, w, start, sizes, kv, mu, h)
+    for g, (a, k) in enumerate(zip(start, sizes)):
+        t, sg, u, wg = T[a:a + k], S[a:a + k], us[a:a + k], w[a:a + k]
+        ST = np.einsum("q,qid,qjd->ij", wg, sg, t)
+        ref = ((mu / h) * np.einsum("q,qid,qjd->ij", wg, t, t), -(ST + ST.T), (mu / h) * np.einsum("q,qid,qd->i", wg, t, u),
+               -np.einsum("q,qid,qd->i", wg, sg, u), (h / (2 * mu**2)) * np.einsum("q,qid,qjd->ij", wg, sg[:, :kv], sg[:, :kv]))
+        for got, want in zip((Mp[g], M[g], fp[g], f[g], Gb[g]), ref):
+            assert np.abs(got - want).max() < 1e-12 * np.abs(want).max()
+    assert _group_sums(T, S, us, w, start, sizes, kv, mu, h, boundary=False)[4] is None
+
+
 def test_closed_form_piece_moments_equal_the_degree_4_rule():
     """``int_piece lam_a lam_b`` in closed form against the degree-4 points of every piece of
     two disks (degree 2: the rule is exact), and the element moments of both paths."""

@@ -31,6 +31,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
@@ -48,32 +49,45 @@ from .sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symm
 P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
 
 
+@numba.njit(cache=True)
+def _group_sums_kernel(T, S, us, w, start, sizes, kv, boundary, Mp, M, fp, f, Gb):  # pragma: no cover - compiled
+    nl = T.shape[1]
+    for g in range(start.size):
+        for q in range(start[g], start[g] + sizes[g]):
+            wq, u0, u1 = w[q], us[q, 0], us[q, 1]
+            for i in range(nl):
+                t0, t1 = wq * T[q, i, 0], wq * T[q, i, 1]
+                s0, s1 = wq * S[q, i, 0], wq * S[q, i, 1]
+                fp[g, i] += t0 * u0 + t1 * u1
+                f[g, i] -= s0 * u0 + s1 * u1
+                for j in range(i, nl):
+                    Tj0, Tj1, Sj0, Sj1 = T[q, j, 0], T[q, j, 1], S[q, j, 0], S[q, j, 1]
+                    Mp[g, i, j] += t0 * Tj0 + t1 * Tj1
+                    M[g, i, j] -= s0 * Tj0 + s1 * Tj1 + t0 * Sj0 + t1 * Sj1
+                    if boundary and j < kv:
+                        Gb[g, i, j] += s0 * Sj0 + s1 * Sj1
+        for i in range(nl):  # the symmetric lower halves
+            for j in range(i + 1, nl):
+                Mp[g, j, i] = Mp[g, i, j]
+                M[g, j, i] = M[g, i, j]
+                if boundary and j < kv:
+                    Gb[g, j, i] = Gb[g, i, j]
+
+
 def _group_sums(T, S, us, w, start, sizes, kv, mu, h, boundary=True):
     """Sums over the points of each group (consecutive points ``start[g] ... + sizes[g]``):
     ``Mp = (mu/h) sum w T T^t``, ``M = -sum w (S T^t + T S^t)``, ``fp = (mu/h) sum w T u_s``,
     ``f = -sum w S u_s`` and ``Gb = (h / 2 mu^2) sum w S_v S_v^t`` (velocity rows only).
 
-    The groups are padded to the longest (zero weights) so that each sum is one batched
-    matrix product (BLAS) over the group's points and both components."""
+    One compiled pass over the points (numba; the upper halves, then mirrored)."""
     ng, nl = len(start), T.shape[1]
-    pmax = int(sizes.max()) if ng else 0
-    k = np.arange(pmax)
-    idx = start[:, None] + k[None, :]
-    valid = k[None, :] < sizes[:, None]
-    idx = np.where(valid, idx, 0)
-    wq = np.where(valid, w[idx], 0.0)  # (ng, pmax)
-    Tg = T[idx].transpose(0, 2, 1, 3).reshape(ng, nl, 2 * pmax)  # (ng, nl, points x components)
-    Sg = S[idx].transpose(0, 2, 1, 3).reshape(ng, nl, 2 * pmax)
-    W = np.repeat(wq, 2, axis=1)[:, None, :]  # the weight of each (point, component) column
-    TW, SW = Tg * W, Sg * W
-    Mp = (mu / h) * (TW @ Tg.transpose(0, 2, 1))
-    ST = SW @ Tg.transpose(0, 2, 1)
-    M = -(ST + ST.transpose(0, 2, 1))
-    ug = (us[idx] * wq[:, :, None]).reshape(ng, 2 * pmax, 1)
-    fp = (mu / h) * (Tg @ ug)[:, :, 0]
-    f = -(Sg @ ug)[:, :, 0]
-    Gb = (h / (2 * mu**2)) * (SW[:, :kv] @ Sg[:, :kv].transpose(0, 2, 1)) if boundary else None
-    return Mp, M, fp, f, Gb
+    Mp, M = np.zeros((ng, nl, nl)), np.zeros((ng, nl, nl))
+    fp, f = np.zeros((ng, nl)), np.zeros((ng, nl))
+    Gb = np.zeros((ng, kv, kv) if boundary else (0, kv, kv))
+    _group_sums_kernel(np.ascontiguousarray(T), np.ascontiguousarray(S), np.ascontiguousarray(us),
+                       np.ascontiguousarray(w), np.asarray(start, dtype=np.int64), np.asarray(sizes, dtype=np.int64),
+                       kv, boundary, Mp, M, fp, f, Gb)
+    return (mu / h) * Mp, M, (mu / h) * fp, f, ((h / (2 * mu**2)) * Gb if boundary else None)
 
 
 @dataclass
@@ -294,7 +308,7 @@ class CutFEMMethod:
         Mp, M = np.empty((ng, nl, nl)), np.empty((ng, nl, nl))  # penalty part (per unit gamma_N), the rest
         fp, f = np.empty((ng, nl)), np.empty((ng, nl))
         Gb = np.empty((ng, kv, kv)) if self.gamma_local is not None else None
-        G = 512  # groups per chunk: padded arrays of a few MB, not GBs of temporaries
+        G = 4096  # groups per chunk: the per-point factors of a chunk are tens of MB, not GBs
         for g0 in range(0, ng, G):
             g1 = min(g0 + G, ng)
             p0, p1 = start[g0], (start[g1] if g1 < ng else nq)
