@@ -89,14 +89,14 @@ def _amplification(m, P, rng, trials=3):
     from squirm.fem.solvers import make_solver
 
     S = m.assemble(P)
-    A, nf = S.A, m.fluid.n_dof
+    A, nV = S.A, 3 * len(P)  # the rigid unknowns come last
     s = make_solver("pardiso-metis", A.indptr, A.indices, A.shape[0], upper=True)
     s.factorize(A.data)
-    V = s.solve(S.b)[nf:]
+    V = s.solve(S.b)[-nV:]
     out = []
     for _ in range(trials):
         s.factorize(A.data * (1 + 1e-8 * rng.standard_normal(A.data.size)))
-        out.append(np.abs(s.solve(S.b)[nf:] - V).max() / np.abs(V).max() / 1e-8)
+        out.append(np.abs(s.solve(S.b)[-nV:] - V).max() / np.abs(V).max() / 1e-8)
     return max(out)
 
 

@@ -44,8 +44,10 @@ def test_grid_lines_separate_the_element_graph_and_lifting_the_ghost_couplings(n
     D = dissect(d["X"], d["Y"], d["q"], d["Lx"], d["Ly"], *d["per"])
     bg = F.matrix(F.data).tocoo()
     assert related(D, D.block, node[bg.row], node[bg.col]).all()
-    U = S.A[:F.n_dof, :F.n_dof].tocoo()
-    i, j = node[U.row], node[U.col]
+    U = S.A.tocoo()
+    gi, gj = S.free[U.row], S.free[U.col]  # the system's rows are the free unknowns
+    fl = (gi < F.n_dof) & (gj < F.n_dof)
+    i, j = node[gi[fl]], node[gj[fl]]
     assert not related(D, D.block, i, j).all()
     block = lift_crossings(D, D.block, i, j)
     assert related(D, block, i, j).all()
@@ -78,25 +80,24 @@ def test_ordered_solve_equals_the_direct_solve(name, mesh):
 
 
 def test_metis_order_is_a_deterministic_permutation_with_velocities_before_pressures():
-    """The METIS order: a permutation of every unknown, the fixed ones first, each vertex's
-    velocities before its pressure, each rigid body's three unknowns together, and the same
-    order from the same configuration (a resumed run factors exactly as the uninterrupted one)."""
+    """The METIS order: a permutation of the system's unknowns (the free ones: the fixed are
+    not in the system), each vertex's velocities before its pressure, each rigid body's three
+    unknowns together, and the same order from the same configuration (a resumed run factors
+    exactly as the uninterrupted one)."""
     F, P = dense(BOXES["rheometer"], 40)
     m = CutFEMMethod(F, solver="pardiso")
     S = m.assemble(P)
     perm = m._metis_order(S, len(P))
     N = S.A.shape[0]
+    assert N == len(S.free) == len(S.x0) - len(S.fixed)
     assert np.array_equal(np.sort(perm), np.arange(N))
     assert np.array_equal(perm, m._metis_order(S, len(P)))
-    rank = np.empty(N, dtype=np.int64)
-    rank[perm] = np.arange(N)
-    assert rank[S.fixed].max() < len(S.fixed)  # identity rows first
+    rank = np.full(len(S.x0), -1, dtype=np.int64)  # the position of each unknown in the order (-1: fixed)
+    rank[S.free[perm]] = np.arange(N)
     nv, nf = F.nv, F.n_dof
-    keep = np.ones(N, dtype=bool)
-    keep[S.fixed] = False
-    vert = np.nonzero(keep[2 * nv:nf])[0]  # vertices with a kept pressure
+    vert = np.nonzero(rank[2 * nv:nf] >= 0)[0]  # vertices with a free pressure
     for comp in (0, nv):
-        k = keep[comp + vert]
+        k = rank[comp + vert] >= 0
         assert (rank[comp + vert[k]] < rank[2 * nv + vert[k]]).all()
     r = rank[nf:].reshape(-1, 3)
     assert (np.diff(np.sort(r, axis=1), axis=1) == 1).all()
@@ -104,8 +105,8 @@ def test_metis_order_is_a_deterministic_permutation_with_velocities_before_press
 
 @needs_mkl
 def test_superlu_fallback_solves_the_same_system():
-    """SciPy's SuperLU (no MKL) on the same system, pressure nodes inside the disks included:
-    their rows are the identity (an empty row made SuperLU's factor exactly singular)."""
+    """SciPy's SuperLU (no MKL) on the same system: the unknowns inside the disks are not in it
+    (they once were empty rows, which made SuperLU's factor exactly singular)."""
     F, P = dense(BOXES["rheometer"], 30, n=5, R=0.1)
     a, b = (CutFEMMethod(F, solver=s).solve(P) for s in ("superlu", "pardiso-metis"))
     Va, Vb = np.c_[a.v, a.omega], np.c_[b.v, b.omega]

@@ -17,8 +17,8 @@ def test_coo_to_csr_sums_duplicates_and_sorts_like_scipy():
     assert np.abs(A.data - B.data).max() < 1e-12
 
 
-def test_merge_upper_is_the_constrained_upper_triangle():
-    """Upper triangle of a + e, every fixed row and column replaced by the identity."""
+def test_merge_upper_is_the_upper_triangle_of_the_kept_rows_and_columns():
+    """Upper triangle of a + e on the kept rows and columns, renumbered in order."""
     rng = np.random.default_rng(1)
     n, na = 40, 30
     a = sp.random(na, n, density=0.2, random_state=2, format="csr")
@@ -28,10 +28,11 @@ def test_merge_upper_is_the_constrained_upper_triangle():
     keep = rng.random(n) > 0.2
     U = merge_upper(n, a, e, keep)
     full = sp.vstack([a, sp.csr_matrix((n - na, n))]).tocsr() + e
-    D = sp.diags(keep.astype(float))
-    want = sp.triu(D @ full @ D).toarray() + np.diag(~keep * 1.0)
+    idx = np.nonzero(keep)[0]
+    want = np.triu(full.toarray()[np.ix_(idx, idx)])
+    assert U.shape == (len(idx), len(idx)) and U.has_sorted_indices
     assert np.abs(U.toarray() - want).max() < 1e-14
-    x = rng.normal(size=n)
+    x = rng.normal(size=len(idx))
     S = want + np.triu(want, 1).T
     assert np.abs(symmetric_matvec(U, x) - S @ x).max() < 1e-12
 

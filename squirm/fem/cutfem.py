@@ -108,8 +108,8 @@ class CutMoments:
 
 @dataclass
 class CutSystem:
-    """One configuration's constrained system ``A x = b`` (fixed DOFs as identity rows; ``A`` its
-    upper triangle, the symmetric matrix as PARDISO reads it), the unconstrained operator
+    """One configuration's system ``A x = b`` of the free unknowns (``x`` is ``x0`` on ``free``;
+    ``A`` its upper triangle, the symmetric matrix as PARDISO reads it), the unconstrained operator
     ``full_A`` = (fluid block, the upper triangle of the rest) and load ``full_b`` (wall reactions), and the geometry
     the post-processing uses."""
 
@@ -127,6 +127,8 @@ class CutSystem:
     ghost_fid: np.ndarray | None = None
     nitsche_el: np.ndarray | None = None  # the (element, particle) groups of the interface terms
     nitsche_owner: np.ndarray | None = None
+    free: np.ndarray | None = None  # the unknowns of A's rows, in order (all but ``fixed``)
+    x0: np.ndarray | None = None  # every unknown: the fixed values, 0 elsewhere
 
 
 class CutFEMMethod:
@@ -486,12 +488,12 @@ class CutFEMMethod:
         return active_el, act_node, fixed, fixed_vals[first]
 
     def _system(self, fluid_data, nit, ghost_fid, b, fixed, fixed_vals):
-        """The constrained system ``(U, b)`` -- the upper triangle, fixed rows and columns
-        replaced by the identity and their couplings dropped from the pattern, in one merge
-        (``sparse.merge_upper``) -- and the unconstrained operator as ``(fluid, extra)``: the
-        fluid block with its data (all of it) and the upper triangle of the rest (rigid
-        couplings, ghost penalties; symmetric, so half of its triplets suffice), for the wall
-        reactions."""
+        """The system of the free unknowns ``(U, b)`` -- the upper triangle on the unknowns not
+        fixed, in one merge (``sparse.merge_upper``), the fixed values lifted into ``b`` -- the
+        unconstrained operator as ``(fluid, extra)``: the fluid block with its data (all of it)
+        and the upper triangle of the rest (rigid couplings, ghost penalties; symmetric, so half
+        of its triplets suffice), for the wall reactions; ``x0``, the fixed values in the vector
+        of all unknowns, and ``free``, the unknowns of ``U``'s rows in order."""
         F = self.fluid
         nf = F.n_dof
         N = len(b)
@@ -513,8 +515,7 @@ class CutFEMMethod:
         keep = np.ones(N, dtype=bool)
         keep[fixed] = False
         U = merge_upper(N, fluid, extra, keep)
-        b[fixed] = fixed_vals
-        return U, b, (fluid, extra)
+        return U, b[keep], (fluid, extra), gvec, np.nonzero(keep)[0]
 
     def assemble(self, particles: Particles) -> "CutSystem":
         """The constrained system of configuration ``particles`` and what its post-processing needs."""
@@ -551,9 +552,10 @@ class CutFEMMethod:
         active_el, act_node, fixed, fixed_vals = self._constraints(inside, cut)
         cutq.active = np.nonzero(active_el)[0]
         full_b = b.copy()
-        A, b, full_A = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
+        A, b, full_A, x0, free = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
         tm["assembly"] = time.perf_counter() - t0
-        return CutSystem(A, b, full_A, full_b, fixed, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner)
+        return CutSystem(A, b, full_A, full_b, fixed, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner,
+                         free, x0)
 
     def nitsche_negative_eigenvalues(self, particles: Particles) -> int:
         """Number of negative eigenvalues of the velocity block (fluid velocities and the rigid
@@ -566,10 +568,8 @@ class CutFEMMethod:
         F = self.fluid
         S = self.assemble(particles)
         nv, nf = F.nv, F.n_dof
-        keep = np.ones(S.A.shape[0], dtype=bool)
-        keep[S.fixed] = False
-        keep[2 * nv:nf] = False  # pressure
-        idx = np.nonzero(keep)[0]
+        f = S.free
+        idx = np.nonzero((f < 2 * nv) | (f >= nf))[0]  # the free velocities and the rigid V_i
         Au = S.A[idx][:, idx].tocsr()  # a principal submatrix of the upper triangle: upper
         Au.sort_indices()
         ps = Pardiso(-2, Au.indptr, Au.indices)
@@ -589,9 +589,9 @@ class CutFEMMethod:
         F = self.fluid
         n = len(particles)
         nf = F.n_dof
-        N = nf + 3 * n
         S = self.assemble(particles)
         A, b, full_A, full_b = S.A, S.b, S.full_A, S.full_b
+        nk = A.shape[0]  # free unknowns
         disks, inside, cut, cutq, act_node, tm = S.disks, S.inside, S.cut, S.cutq, S.act_node, S.tm
         et = F.smesh.etype
         elems = np.concatenate([inside, cut])
@@ -599,15 +599,15 @@ class CutFEMMethod:
         t0 = time.perf_counter()
         if (self.solver is None or self._pattern is None or not (
                 self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
-                and np.array_equal(self._pattern[1], A.indices))):
+                and np.array_equal(self._pattern[1], A.indices) and np.array_equal(self._pattern[2], S.free))):
             perm = None
             kind = resolved_solver(self.solver_name)
             if kind in ("pardiso", "pardiso-grid"):
                 perm = self._metis_order(S, n) if kind == "pardiso" else self._elimination_order(S, n)
                 tm["ordering"] = time.perf_counter() - t0
                 t0 = time.perf_counter()  # "factorize": PARDISO's phases, not the order
-            self.solver = make_solver(self.solver_name, A.indptr, A.indices, N, upper=True, perm=perm)
-            self._pattern = (A.indptr, A.indices)
+            self.solver = make_solver(self.solver_name, A.indptr, A.indices, nk, upper=True, perm=perm)
+            self._pattern = (A.indptr, A.indices, S.free)
         self.solver.factorize(A.data)
         tm["factorize"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -621,6 +621,8 @@ class CutFEMMethod:
             residual = float(np.linalg.norm(b - symmetric_matvec(A, x)) / nb)
         if not self.keep_factor:  # the factor is not needed after the solve
             self.solver.release()
+        x, x_free = S.x0.copy(), x
+        x[S.free] = x_free
         tm["solve"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -710,11 +712,10 @@ class CutFEMMethod:
             self._dof_ends = (vertex, ends)
         vertex, ends = self._dof_ends
         body = np.repeat(np.arange(n), 3)
-        keep = np.ones(nf + 3 * n, dtype=bool)
-        keep[S.fixed] = False
-        return metis_order(S.A.indptr, S.A.indices, keep, np.concatenate([vertex, nr + body]),
-                           np.concatenate([ends, np.zeros((3 * n, 2), dtype=np.int64)]), nr + n,
-                           np.concatenate([kind, np.full(3 * n, 2)]), np.concatenate([node, nv + body]))
+        f = S.free  # the system's unknowns
+        return metis_order(S.A.indptr, S.A.indices, np.ones(len(f), dtype=bool), np.concatenate([vertex, nr + body])[f],
+                           np.concatenate([ends, np.zeros((3 * n, 2), dtype=np.int64)])[f], nr + n,
+                           np.concatenate([kind, np.full(3 * n, 2)])[f], np.concatenate([node, nv + body])[f])
 
     def _elimination_order(self, S: "CutSystem", n: int) -> np.ndarray:
         """The elimination order of this step's system (``ordering.py``): the geometric nested
@@ -741,7 +742,11 @@ class CutFEMMethod:
         starts = np.searchsorted(owner[order], np.arange(n))
         ends = np.append(starts[1:], len(order))
         coupled = [enodes[order[a:b]].ravel() for a, b in zip(starts, ends)]
-        return dof_order(D, d["dof_node"], d["dof_kind"], rigid_blocks(D, coupled, block), block)
+        order = dof_order(D, d["dof_node"], d["dof_kind"], rigid_blocks(D, coupled, block), block)
+        new = np.full(len(S.x0), -1, dtype=np.int64)  # the order of all unknowns, restricted to the system's
+        new[S.free] = np.arange(len(S.free))
+        order = new[order]
+        return order[order >= 0]
 
     def _fill_interiors(self, u, particles, v, omega, disks):
         """Nodal velocities inside the disks set to the particle's motion ``v + omega e_z x r + u_theta``

@@ -312,7 +312,7 @@ def metis_order(indptr: np.ndarray, indices: np.ndarray, keep: np.ndarray, verte
     each edge node joins its earlier vertex: an element meeting one side of it has its other
     vertices on that side or in it.  Each vertex's group eliminates its velocities (vertex
     and edge nodes) before its pressure, so no pivot is left without a coupled velocity
-    (PARDISO needs no matching: 0 perturbed pivots measured); fixed unknowns (identity rows)
+    (PARDISO needs no matching: 0 perturbed pivots measured); unknowns not kept (if any)
     come first.  Deterministic (METIS's seed fixed), so a resumed run orders as the
     uninterrupted one.  At the 30 % rheometer (1.2 M unknowns, 108 k graph vertices) METIS
     takes 0.5 s and the factor needs 68 GFlop, against 136 for the grid-line order and 97

@@ -26,19 +26,12 @@ def scatter_add(out: np.ndarray, idx: np.ndarray, vals: np.ndarray) -> np.ndarra
 
 
 @numba.njit(cache=True)
-def _merge_upper(n, na, a_ptr, a_idx, a_val, e_ptr, e_idx, e_val, keep, count_only, u_ptr, u_idx, u_val):  # pragma: no cover
+def _merge_upper(n, na, a_ptr, a_idx, a_val, e_ptr, e_idx, e_val, keep, new, count_only, u_ptr, u_idx, u_val):  # pragma: no cover
     for r in range(n):
-        if count_only:
-            pos = 0
-        else:
-            pos = u_ptr[r]
         if not keep[r]:
-            if not count_only:
-                u_idx[pos] = r
-                u_val[pos] = 1.0
-            else:
-                u_ptr[r + 1] = 1
             continue
+        rr = new[r]
+        pos = 0 if count_only else u_ptr[rr]
         i, i1 = (a_ptr[r], a_ptr[r + 1]) if r < na else (0, 0)
         j, j1 = e_ptr[r], e_ptr[r + 1]
         while i < i1 or j < j1:
@@ -54,27 +47,32 @@ def _merge_upper(n, na, a_ptr, a_idx, a_val, e_ptr, e_idx, e_val, keep, count_on
                 j += 1
             if col >= r and keep[col]:
                 if not count_only:
-                    u_idx[pos] = col
+                    u_idx[pos] = new[col]
                     u_val[pos] = v
                 pos += 1
         if count_only:
-            u_ptr[r + 1] = pos
+            u_ptr[rr + 1] = pos
 
 
 def merge_upper(n: int, a: sp.csr_matrix, e: sp.csr_matrix, keep: np.ndarray) -> sp.csr_matrix:
     """The upper triangle of ``a + e`` (``a``: the leading rows, sorted indices; ``e``: n x n,
-    sorted, no duplicates) with every row and column ``i`` where ``keep[i]`` is False replaced
-    by the identity: the constrained system as PARDISO's symmetric mode reads it."""
-    u_ptr = np.zeros(n + 1, dtype=np.int64)
+    sorted, no duplicates) on the rows and columns ``i`` where ``keep[i]`` (renumbered in order,
+    ``k x k`` with ``k = keep.sum()``): the system of the free unknowns as PARDISO's symmetric
+    mode reads it.  The fixed unknowns are left out, not kept as identity rows (277 k of the
+    30 % rheometer's 1.22 M unknowns: each was a supernode of its own in PARDISO's analysis)."""
+    keep = np.ascontiguousarray(keep, dtype=np.bool_)
+    new = np.cumsum(keep) - 1
+    k = int(keep.sum())
+    u_ptr = np.zeros(k + 1, dtype=np.int64)
     z = np.zeros(0, dtype=np.int32)
     args = (n, a.shape[0], a.indptr.astype(np.int64), np.asarray(a.indices, dtype=np.int32), a.data,  # no copy
-            e.indptr.astype(np.int64), np.asarray(e.indices, dtype=np.int32), e.data, keep)
+            e.indptr.astype(np.int64), np.asarray(e.indices, dtype=np.int32), e.data, keep, new)
     _merge_upper(*args, True, u_ptr, z, np.zeros(0))
     np.cumsum(u_ptr, out=u_ptr)
     u_idx = np.empty(u_ptr[-1], dtype=np.int32)
     u_val = np.empty(u_ptr[-1])
     _merge_upper(*args, False, u_ptr, u_idx, u_val)
-    return sp.csr_matrix((u_val, u_idx, u_ptr.astype(np.int32)), shape=(n, n))
+    return sp.csr_matrix((u_val, u_idx, u_ptr.astype(np.int32)), shape=(k, k))
 
 
 def symmetric_matvec(U: sp.csr_matrix, x: np.ndarray) -> np.ndarray:
