@@ -89,7 +89,7 @@ def test_metis_order_is_a_deterministic_permutation_with_velocities_before_press
     S = m.assemble(P)
     perm = m._metis_order(S, len(P))
     N = S.A.shape[0]
-    assert N == len(S.free) == len(S.x0) - len(S.fixed)
+    assert N == len(S.free) < len(S.x0) and (np.diff(S.free) > 0).all()
     assert np.array_equal(np.sort(perm), np.arange(N))
     assert np.array_equal(perm, m._metis_order(S, len(P)))
     rank = np.full(len(S.x0), -1, dtype=np.int64)  # the position of each unknown in the order (-1: fixed)

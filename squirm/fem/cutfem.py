@@ -108,8 +108,8 @@ class CutMoments:
 
 @dataclass
 class CutSystem:
-    """One configuration's system ``A x = b`` of the free unknowns (``x`` is ``x0`` on ``free``;
-    ``A`` its upper triangle, the symmetric matrix as PARDISO reads it), the unconstrained operator
+    """One configuration's system ``A x = b`` of its free unknowns ``free`` (every other unknown is
+    fixed at its value in ``x0``; ``A`` the upper triangle, the symmetric matrix as PARDISO reads it), the unconstrained operator
     ``full_A`` = (fluid block, the upper triangle of the rest) and load ``full_b`` (wall reactions), and the geometry
     the post-processing uses."""
 
@@ -117,7 +117,8 @@ class CutSystem:
     b: np.ndarray
     full_A: tuple
     full_b: np.ndarray
-    fixed: np.ndarray
+    free: np.ndarray  # the unknowns of A's rows, increasing
+    x0: np.ndarray  # every unknown: the fixed values, 0 elsewhere (the solve fills in ``free``)
     disks: list
     inside: np.ndarray
     cut: np.ndarray
@@ -127,8 +128,6 @@ class CutSystem:
     ghost_fid: np.ndarray | None = None
     nitsche_el: np.ndarray | None = None  # the (element, particle) groups of the interface terms
     nitsche_owner: np.ndarray | None = None
-    free: np.ndarray | None = None  # the unknowns of A's rows, in order (all but ``fixed``)
-    x0: np.ndarray | None = None  # every unknown: the fixed values, 0 elsewhere
 
 
 class CutFEMMethod:
@@ -554,8 +553,7 @@ class CutFEMMethod:
         full_b = b.copy()
         A, b, full_A, x0, free = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
         tm["assembly"] = time.perf_counter() - t0
-        return CutSystem(A, b, full_A, full_b, fixed, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner,
-                         free, x0)
+        return CutSystem(A, b, full_A, full_b, free, x0, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner)
 
     def nitsche_negative_eigenvalues(self, particles: Particles) -> int:
         """Number of negative eigenvalues of the velocity block (fluid velocities and the rigid
