@@ -123,7 +123,9 @@ def test_sigterm_stops_a_campaign_with_its_files_resumable(tmp_path):
     import time
 
     out = tmp_path / "v"
-    args = [sys.executable, "-m", "squirm", "viscosity", *SMALL, "--t-end", "0.3", "--out", str(out)]
+    # 100 steps: long enough that SIGTERM lands before the end however fast a step is (30 were
+    # done before the signal took effect once the small scene's step got faster)
+    args = [sys.executable, "-m", "squirm", "viscosity", *SMALL, "--t-end", "1.0", "--out", str(out)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
@@ -138,10 +140,10 @@ def test_sigterm_stops_a_campaign_with_its_files_resumable(tmp_path):
     assert proc.returncode == 143, err
     assert "interrupted by SIGTERM" in err and "rerun the same squirm viscosity command" in err
     assert "Traceback" not in err
-    assert min(_steps(f) for f in out.glob("*.h5")) < 30  # it stopped before the end
+    assert min(_steps(f) for f in out.glob("*.h5")) < 100  # it stopped before the end
     r = subprocess.run(args, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
-    assert all(read(f)["complete_steps"] == 30 for f in out.glob("*.h5"))
+    assert all(read(f)["complete_steps"] == 100 for f in out.glob("*.h5"))
 
 
 def _steps(f):
