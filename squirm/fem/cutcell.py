@@ -119,13 +119,17 @@ def _clip_pieces(lamv: np.ndarray, s: np.ndarray):
     return np.concatenate(pieces), np.concatenate(owner), segs, seg_owner
 
 
+def _area_fraction(pieces: np.ndarray) -> np.ndarray:
+    """``|piece| / |T|`` of pieces (k, 3, 3) in barycentric coordinates (the reference area 1/2)."""
+    e1 = pieces[:, 1, 1:] - pieces[:, 0, 1:]
+    e2 = pieces[:, 2, 1:] - pieces[:, 0, 1:]
+    return np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
 def _piece_points(pieces: np.ndarray):
     """Degree-4 points in pieces (k, 3, 3): barycentric (k*6, 3) and area fractions (k*6,)."""
     lam = np.einsum("qj,kjl->kql", QUAD4_L, pieces).reshape(-1, 3)
-    e1 = pieces[:, 1, 1:] - pieces[:, 0, 1:]
-    e2 = pieces[:, 2, 1:] - pieces[:, 0, 1:]
-    frac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])  # reference area 1/2 -> fraction
-    w = (frac[:, None] * QUAD4_W[None, :]).reshape(-1)
+    w = (_area_fraction(pieces)[:, None] * QUAD4_W[None, :]).reshape(-1)
     return lam, w
 
 
@@ -134,9 +138,7 @@ def piece_moments(pieces: np.ndarray) -> np.ndarray:
     coordinates ``P_ia`` of their vertices: ``(|piece| / |T|) (P^t P + s s^t) / 12`` with
     ``s_a = sum_i P_ia``, exact for the affine ``lam`` (so equal to the degree-4 rule of
     ``_piece_points`` up to round-off) and six times cheaper than its points."""
-    e1 = pieces[:, 1, 1:] - pieces[:, 0, 1:]
-    e2 = pieces[:, 2, 1:] - pieces[:, 0, 1:]
-    frac = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    frac = _area_fraction(pieces)
     sp = pieces.sum(axis=1)
     return (frac / 12.0)[:, None, None] * (np.einsum("kia,kib->kab", pieces, pieces) + sp[:, :, None] * sp[:, None, :])
 
