@@ -33,6 +33,12 @@ app.add_typer(run_app, name="run")
 err = Console(stderr=True)
 out = Console()
 
+
+def _print_wide(table: Table) -> None:
+    """A results table at 160 columns at least, so that run names and numbers are not cut when
+    the output is a file or a narrow terminal."""
+    Console(width=max(out.width, 160)).print(table)
+
 # -- options every scene shares (one place: DESIGN §6) ---------------------------
 Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (README 'Accuracy per second'). Paper: 350.")]
 Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol, rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin), in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|.")]
@@ -453,7 +459,7 @@ def _viscosity_table(rows: list[dict], title: str) -> None:
     """One line per fraction and group (passive, active, active_b<beta>): eta_eff over the seeds,
     from how many runs and steps, its difference to the passive runs, the seeds a 5 % bar needs."""
     t = Table(title=title)
-    for col in ("fraction", "N", "runs", "eta_eff", "vs passive", "from", "seeds for 5 %"):
+    for col in ("fraction", "N", "runs", "eta_eff", "vs passive", "from", "seeds for 5 %", "whole-run mean (paper)"):
         t.add_column(col)
     for r in rows:
         groups = [k[:-4] for k in r if k.endswith("_eta")]
@@ -463,8 +469,8 @@ def _viscosity_table(rows: list[dict], title: str) -> None:
                    if f"{lab}_vs_passive" in r else "")
             t.add_row(f"{frac:.3f}", str(n), lab, f"{r[f'{lab}_eta']:.4f} +/- {r[f'{lab}_err']:.2g}", rel,
                       f"{r[f'{lab}_runs']} runs, {r[f'{lab}_samples']} of {r[f'{lab}_steps']} steps",
-                      str(r[f"{lab}_seeds_for_5pct"]))
-    out.print(t)
+                      str(r[f"{lab}_seeds_for_5pct"]), f"{r[f'{lab}_eta_whole']:.4f}")
+    _print_wide(t)
 
 
 def _viscosity_status(directory: Path) -> None:
@@ -477,13 +483,14 @@ def _viscosity_status(directory: Path) -> None:
     if not runs:
         raise InputError("--status", f"{directory} holds no rheometer runs (rheometer_*.h5 or eta_app/*.csv)")
     t = Table(title=f"squirm viscosity --status {directory}")
-    for col in ("run", "N", "steps", "t", "eta_eff (steady window so far)", "window", "tau_int", "second half"):
+    for col in ("run", "N", "steps", "t", "eta_eff (steady window so far)", "window", "tau_int", "second half",
+                "whole run (paper)"):
         t.add_column(col)
     for r in V.status_rows(runs):
         t.add_row(r["id"], str(r["n"]), f"{r['steps']} of {r['planned']}" + ("" if r["steps"] >= r["planned"] else " *"),
                   f"{r['t']:.3g}", f"{r['eta']:.4f} +/- {r['err']:.2g}", f"from step {r['start']} ({r['samples']} samples)" + (" drifting?" if r["drifting"] else ""),
-                  f"{r['tau_int']:.1f}", f"{r['eta_late']:.4f}")
-    out.print(t)
+                  f"{r['tau_int']:.1f}", f"{r['eta_late']:.4f}", f"{r['eta_whole']:.4f}")
+    _print_wide(t)
     rows = V.table(runs)
     if rows:
         _viscosity_table(rows, "finished runs")
@@ -577,7 +584,7 @@ def convergence_cmd(
         t.add_column(c)
     for r in rows:
         t.add_row(*(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
-    Console(width=max(out.width, 160)).print(t)
+    _print_wide(t)
     out.print(f"{csv_path}\n{fig}", markup=False)
 
 
@@ -686,7 +693,7 @@ def sweep_cmd(
     for r in rows:
         t.add_row(*(f"{r.get(c):.5g}" if isinstance(r.get(c), float) else str(r.get(c, "")) for c in
                     ("id", "status", "complete_steps", "eta_eff", "wall_s", "error")))
-    Console(width=max(out.width, 160)).print(t)
+    _print_wide(t)
     if failed:
         err.print(f"{len(failed)} of {len(rows)} points failed (see {m.path}); rerun with --retry-failed", markup=False)
         raise typer.Exit(1)

@@ -17,6 +17,9 @@ over the steady window detected by MSER-5, with the standard error of a correlat
 
 and the seeds a 5 % error bar needs, ``ceil((sigma_1 / (0.05 eta))^2)`` with ``sigma_1`` the
 error of one run (the larger of the rms ``s_i`` and the seeds' standard deviation).
+``eta_whole`` is the paper's own estimator beside it: the mean of ``eta_app`` over the whole
+run, transient included ("computed as the average of the apparent viscosity over the whole
+simulation", §6.4), averaged over the seeds.
 """
 
 from __future__ import annotations
@@ -374,6 +377,7 @@ def aggregate(runs: list[RunResult]) -> dict:
     sigma1 = float(np.nanmax([np.sqrt(np.mean(s**2)), m.std(ddof=1) if n > 1 else np.nan]))
     need = int(math.ceil((sigma1 / (0.05 * abs(eta))) ** 2)) if eta and np.isfinite(sigma1) else 0
     return {"eta": eta, "err": err, "err_within": err_in, "err_seeds": err_x, "runs": n,
+            "eta_whole": float(np.mean([np.mean(r.eta_app) for r in runs])),
             "samples": int(sum(x["n"] for x in st)), "steps": int(sum(r.steps for r in runs)),
             "seeds_for_5pct": max(1, need), "windows": ", ".join(f"{x['start']}" for x in st),
             "tau_int": ", ".join(f"{x['tau_int']:.0f}" for x in st)}
@@ -415,6 +419,7 @@ def status_rows(runs: list[RunResult]) -> list[dict]:
         out.append({"id": r.id, "fraction": r.fraction, "kind": r.kind, "beta": r.beta, "seed": r.seed, "n": r.n,
                     "steps": r.steps, "planned": r.planned, "t": r.steps * r.dt, "eta": s["mean"], "err": s["stderr"],
                     "start": s["start"], "samples": s["n"], "tau_int": s["tau_int"], "eta_late": s["mean_late"],
+                    "eta_whole": float(np.mean(r.eta_app)) if r.eta_app.size else float("nan"),
                     "drifting": s["drifting"],
                     "wall_s": r.wall_s})
     return out

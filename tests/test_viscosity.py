@@ -176,3 +176,22 @@ def test_the_default_campaign_is_the_papers_150_300_450_disks(tmp_path, capsys):
     assert main(["viscosity", *small, "--n", "3", "--t-end", "0.01", "--out", str(out)]) == 0
     f = out / "rheometer_0.024_active_s0.h5"  # 3 pi 0.05^2 = 0.0236
     assert read(f)["position"]["value"].shape[1] == 3
+
+
+def test_the_papers_whole_run_mean_is_reported_beside_the_steady_window():
+    """The paper's eta_eff is the mean over the whole run (§6.4), transient included; ours starts
+    after the detected transient.  On a series with a decaying start they must differ, and each
+    must be its own definition exactly."""
+    from squirm.viscosity import RunResult, aggregate, status_rows
+
+    rng = np.random.default_rng(3)
+    runs = []
+    for seed in (0, 1):
+        x = 2.0 + 0.01 * rng.standard_normal(400)
+        x[:40] += np.linspace(1.0, 0.0, 40)  # a transient of 40 steps
+        runs.append(RunResult(f"r{seed}", 0.3, "active", seed, 10, 0.3, 400, 400, 0.01, x, 1.0, {}))
+    a = aggregate(runs)
+    assert a["eta_whole"] == pytest.approx(np.mean([r.eta_app.mean() for r in runs]), rel=1e-14)
+    assert a["eta_whole"] - a["eta"] == pytest.approx(0.05, abs=0.01)  # 40 steps x mean excess 0.5 / 400
+    assert abs(a["eta"] - 2.0) < 5 * a["err"]
+    assert [r["eta_whole"] for r in status_rows(runs)] == pytest.approx([r.eta_app.mean() for r in runs], rel=1e-14)
