@@ -427,9 +427,14 @@ def status_rows(runs: list[RunResult]) -> list[dict]:
 
 def write_results(out: Path, runs: list[RunResult], prov: dict) -> list[dict]:
     """``viscosity.csv`` (finished runs, per fraction), ``runs.csv`` (every run) and
-    ``eta_app/<id>.csv``, each with the provenance; the figures."""
+    ``eta_app/<id>.csv``, each with the provenance (``commit`` is the code that writes them;
+    ``campaign_commits`` every commit of ``campaign.json``'s sessions, the code that ran the steps)."""
     out = Path(out)
     (out / "eta_app").mkdir(parents=True, exist_ok=True)
+    meta = out / "campaign.json"
+    if meta.exists():  # a campaign run over several sessions: every commit that stepped its runs
+        commits = [x.get("commit", "unknown") for x in json.loads(meta.read_text()).get("sessions", [])]
+        prov = {**prov, "campaign_commits": " ".join(dict.fromkeys(commits))}
     for r in runs:
         write_series(r, out / "eta_app" / f"{r.id}.csv", prov)
     rows = table(runs)
