@@ -293,6 +293,11 @@ class RunResult:
     def steady(self) -> dict:
         return steady_mean(self.eta_app)
 
+    @property
+    def eta_whole(self) -> float:
+        """The paper's estimator: the mean of eta_app over the whole run (§6.4)."""
+        return float(np.mean(self.eta_app)) if self.eta_app.size else float("nan")
+
 
 def _from_h5(path: Path) -> RunResult | None:
     from .io import DamagedFileError, read
@@ -377,7 +382,7 @@ def aggregate(runs: list[RunResult]) -> dict:
     sigma1 = float(np.nanmax([np.sqrt(np.mean(s**2)), m.std(ddof=1) if n > 1 else np.nan]))
     need = int(math.ceil((sigma1 / (0.05 * abs(eta))) ** 2)) if eta and np.isfinite(sigma1) else 0
     return {"eta": eta, "err": err, "err_within": err_in, "err_seeds": err_x, "runs": n,
-            "eta_whole": float(np.mean([np.mean(r.eta_app) for r in runs])),
+            "eta_whole": float(np.mean([r.eta_whole for r in runs])),
             "samples": int(sum(x["n"] for x in st)), "steps": int(sum(r.steps for r in runs)),
             "seeds_for_5pct": max(1, need), "windows": ", ".join(f"{x['start']}" for x in st),
             "tau_int": ", ".join(f"{x['tau_int']:.0f}" for x in st)}
@@ -419,7 +424,7 @@ def status_rows(runs: list[RunResult]) -> list[dict]:
         out.append({"id": r.id, "fraction": r.fraction, "kind": r.kind, "beta": r.beta, "seed": r.seed, "n": r.n,
                     "steps": r.steps, "planned": r.planned, "t": r.steps * r.dt, "eta": s["mean"], "err": s["stderr"],
                     "start": s["start"], "samples": s["n"], "tau_int": s["tau_int"], "eta_late": s["mean_late"],
-                    "eta_whole": float(np.mean(r.eta_app)) if r.eta_app.size else float("nan"),
+                    "eta_whole": r.eta_whole,
                     "drifting": s["drifting"],
                     "wall_s": r.wall_s})
     return out
