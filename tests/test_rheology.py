@@ -116,3 +116,31 @@ def test_a_series_still_drifting_is_flagged():
     n = 2000
     assert steady_mean(np.linspace(0, 10, n) + rng.normal(size=n))["drifting"]
     assert not steady_mean(_ar1(rng, 0.8, n, 1)[0])["drifting"]
+
+
+def test_the_error_bar_calibration_finds_the_short_series_bias():
+    """``benchmarks/error_bars.calibration`` on a case with a known answer: AR(1) series of 620
+    samples with tau_int = 27 exactly (the cut-FEM passive run's window).  On series this short
+    the estimator reports a lower tau_int and a lower error than the truth; given the estimator's
+    mean tau_int, the calibration must find the true tau_int back (within 15 %: four rescalings
+    of 1000 series, each tau estimate scattered by ~30 %) and a ratio estimated/true below 0.9,
+    as the ensemble itself shows.  A long series (4000 samples, tau 2) calibrates to 1 within 6 %
+    (4000 series: the true error to 1.1 %)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from error_bars import ar1, calibration
+    from squirm.rheology import integrated_autocorrelation_time
+
+    tau, n = 27.0, 620
+    x = ar1(np.random.default_rng(11), (2 * tau - 1) / (2 * tau + 1), n, 1000)
+    taus = np.array([integrated_autocorrelation_time(s) for s in x])
+    est = np.sqrt(2 * taus * x.var(axis=1, ddof=1) / n)
+    ratio = est.mean() / x.mean(axis=1).std(ddof=1)
+    assert taus.mean() < 0.85 * tau and ratio < 0.9  # the bias exists, so the test can fail
+    c = calibration(float(taus.mean()), n)
+    assert c["resolved"] and abs(c["tau_true"] / tau - 1) < 0.15
+    assert abs(c["calibration"] - ratio) < 0.08 and c["calibration"] < 0.9
+    long = calibration(2.0, 4000)
+    assert abs(long["calibration"] - 1) < 0.06 and abs(long["tau_true"] / 2.0 - 1) < 0.05
