@@ -58,7 +58,7 @@ Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bar and no sum
 MeshOpt = Annotated[str, typer.Option("--mesh", help="Mesh pattern: diagonal (one diagonal per square, the paper's) or crisscross (four triangles per square).")]
 CutRule = Annotated[str, typer.Option("--cut-rule", help="Integration of cut elements: subcell (linear level set on sub-triangles) or indicator (disk indicator at the quadrature points).")]
 Subcells = Annotated[int, typer.Option(help="Sub-triangles per edge of a cut element for --cut-rule subcell.")]
-Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (pardiso if MKL loads, else superlu), pardiso (cutfem: METIS on the step's vertex graph, no matching, one substitution), pardiso-grid (cutfem: squirm's grid-line nested-dissection order), pardiso-metis (PARDISO's METIS order and weighted matching every step: the reference), superlu (SciPy).")]
+Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (pardiso if MKL loads, else superlu), pardiso (cutfem: METIS on the step's vertex graph, no matching, one substitution), pardiso-mixed (the same with a single-precision factor refined in double to a predicted 1e-10: half the factor's memory, not faster at the 30 % rheometer), pardiso-grid (cutfem: squirm's grid-line nested-dissection order), pardiso-metis (PARDISO's METIS order and weighted matching every step: the reference), superlu (SciPy).")]
 SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity and pressure every N steps (0: never).")]
 
 

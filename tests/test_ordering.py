@@ -57,18 +57,18 @@ def test_grid_lines_separate_the_element_graph_and_lifting_the_ghost_couplings(n
 @pytest.mark.parametrize("name", list(BOXES))
 @pytest.mark.parametrize("mesh", ["diagonal", "crisscross"])
 def test_ordered_solve_equals_the_direct_solve(name, mesh):
-    """The fast paths (METIS on the vertex graph, the geometric order; one substitution, no
-    matching) and PARDISO with its own METIS order and weighted matching solve the same
-    system: the particle velocities agree to 1e-8 relative (the issue's criterion; measured
-    1e-13), and so do the wall reactions."""
+    """The fast paths (METIS on the vertex graph with a mixed-precision or a double factor, the
+    geometric order; no matching) and PARDISO with its own METIS order and weighted matching
+    solve the same system: the particle velocities agree to 1e-8 relative (the issue's
+    criterion; measured 1e-13 with double factors, 1e-11 mixed), and so do the wall reactions."""
     F, P = dense(BOXES[name], 50, mesh)
     sols, methods = {}, {}
-    for solver in ("pardiso", "pardiso-grid", "pardiso-metis"):
+    for solver in ("pardiso", "pardiso-mixed", "pardiso-grid", "pardiso-metis"):
         methods[solver] = CutFEMMethod(F, solver=solver)
         sols[solver] = methods[solver].solve(P)
     V = {k: np.c_[s.v, s.omega] for k, s in sols.items()}
     ref = V["pardiso-metis"]
-    for fast in ("pardiso", "pardiso-grid"):
+    for fast in ("pardiso", "pardiso-mixed", "pardiso-grid"):
         assert np.abs(V[fast] - ref).max() < 1e-8 * np.abs(ref).max()
         assert sols[fast].residual < 1e-12
         assert methods[fast].solver.perturbed == 0
@@ -101,6 +101,58 @@ def test_metis_order_is_a_deterministic_permutation_with_velocities_before_press
         assert (rank[comp + vert[k]] < rank[2 * nv + vert[k]]).all()
     r = rank[nf:].reshape(-1, 3)
     assert (np.diff(np.sort(r, axis=1), axis=1) == 1).all()
+
+
+@needs_mkl
+def test_a_mixed_precision_factor_is_refined_to_the_double_solve():
+    """``pardiso-mixed``: a single-precision factor (half the memory MKL reports for it,
+    iparm(17)) whose solution is refined in double.  It takes at least one correction (a
+    single-precision solve alone is good to ~1e-4 here) and no fallback, and the velocities and
+    wall reactions equal the double factor's to 1e-9 relative (the refinement's target is a
+    predicted 1e-10 of the whole solution; the issue's criterion is 1e-8)."""
+    F, P = dense(BOXES["rheometer"], 50)
+    sols, mem = {}, {}
+    for solver in ("pardiso-mixed", "pardiso"):
+        m = CutFEMMethod(F, solver=solver)
+        m.keep_factor = True
+        sols[solver] = m.solve(P)
+        mem[solver] = int(m.solver._ps.iparm[16])
+        assert m.solver.precision == ("mixed" if solver == "pardiso-mixed" else "double") and m.solver.fallbacks == 0
+        if solver == "pardiso-mixed":
+            assert 1 <= m.solver.refinements < m.solver.MAX_REFINE
+    a = CutFEMMethod(F, solver="pardiso-mixed").solve(P)
+    V = {k: np.c_[x.v, x.omega] for k, x in sols.items()}
+    ref = V["pardiso"]
+    assert np.abs(V["pardiso-mixed"] - ref).max() < 1e-9 * np.abs(ref).max()
+    r = sols["pardiso"].reaction
+    assert np.abs(sols["pardiso-mixed"].reaction - r).max() < 1e-9 * np.abs(r).max()
+    assert np.array_equal(np.c_[a.v, a.omega], V["pardiso-mixed"])  # deterministic
+    assert mem["pardiso-mixed"] < 0.6 * mem["pardiso"]
+
+
+@needs_mkl
+def test_mixed_precision_falls_back_to_a_double_factor_when_refinement_cannot_converge():
+    """Mixed-precision refinement converges when cond(A) u_single < 1.  The periodic 1D
+    Laplacian shifted by eps has cond = 4 / eps: at eps = 1e-6 (cond 4e6, contraction ~0.25)
+    it converges in several corrections to 1e-9 of the exact solution; at eps = 1e-9 (cond 4e9)
+    it cannot, and the solve falls back to a double factor, accurate to cond u_double ~ 4e-7."""
+    from squirm.fem.solvers import PardisoSolver
+
+    n = 60
+    b = np.sin(np.arange(n)) + 0.3
+    for eps, fallbacks, tol in ((1e-6, 0, 1e-9), (1e-9, 1, 1e-6)):
+        A = sp.diags([np.full(n, 2.0 + eps), -np.ones(n - 1), -np.ones(n - 1)], [0, 1, -1], format="lil")
+        A[0, n - 1] = A[n - 1, 0] = -1
+        A = sp.csr_matrix(A)
+        U = sp.triu(A).tocsr()
+        s = PardisoSolver(U.indptr, U.indices, n, upper=True, perm=np.arange(n), precision="mixed")
+        s.factorize(U.data)
+        x = s.solve(b)
+        exact = np.linalg.solve(A.toarray(), b)
+        assert s.fallbacks == fallbacks
+        assert np.abs(x - exact).max() < tol * np.abs(exact).max()
+        if not fallbacks:
+            assert s.refinements >= 3
 
 
 @needs_mkl

@@ -600,11 +600,12 @@ class CutFEMMethod:
                 and np.array_equal(self._pattern[1], A.indices) and np.array_equal(self._pattern[2], S.free))):
             perm = None
             kind = resolved_solver(self.solver_name)
-            if kind in ("pardiso", "pardiso-grid"):
-                perm = self._metis_order(S, n) if kind == "pardiso" else self._elimination_order(S, n)
+            if kind in ("pardiso", "pardiso-mixed", "pardiso-grid"):
+                perm = self._elimination_order(S, n) if kind == "pardiso-grid" else self._metis_order(S, n)
                 tm["ordering"] = time.perf_counter() - t0
                 t0 = time.perf_counter()  # "factorize": PARDISO's phases, not the order
-            self.solver = make_solver(self.solver_name, A.indptr, A.indices, nk, upper=True, perm=perm)
+            self.solver = make_solver(self.solver_name, A.indptr, A.indices, nk, upper=True, perm=perm,
+                                      precision="mixed" if kind == "pardiso-mixed" else "double")
             self._pattern = (A.indptr, A.indices, S.free)
         self.solver.factorize(A.data)
         tm["factorize"] = time.perf_counter() - t0

@@ -9,7 +9,8 @@
   saddle-point systems), two steps of iterative refinement.  With the caller's
   order (cut-FEM's ``ordering.metis_order`` or ``dissect``, a new pattern each
   step): no matching or scaling and no forced refinement (the order leaves no
-  pivot to perturb; PARDISO refines by itself after a perturbed one).  Always
+  pivot to perturb; PARDISO refines by itself after a perturbed one); ``pardiso-mixed``
+  factors in single precision and refines in double (``PardisoSolver``, ``mixed``).  Always
   conditional numerical reproducibility (``iparm[34]``): without it two
   identical runs differ by ~1e-12 in the angular velocities (threaded
   round-off), which would make a resumed run differ from an uninterrupted one.
@@ -27,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-BACKENDS = ("auto", "pardiso", "pardiso-grid", "pardiso-metis", "superlu")
+BACKENDS = ("auto", "pardiso", "pardiso-mixed", "pardiso-grid", "pardiso-metis", "superlu")
 
 
 def _threads() -> int:
@@ -116,23 +117,32 @@ class Pardiso:
         """``iparm(i) = value`` in the one-based numbering of MKL's documentation."""
         self.iparm[i - 1] = value
 
+    @property
+    def dtype(self):
+        """The precision of the values, right-hand sides and solutions: ``iparm(28) = 1`` is
+        single precision (MKL then reads and writes float32 arrays)."""
+        return np.float32 if self.iparm[27] == 1 else np.float64
+
     def call(self, phase: int, data: np.ndarray | None, b: np.ndarray | None = None) -> np.ndarray:
         """Run ``phase`` on the matrix with values ``data`` (the pattern's order); ``b``: the
-        right-hand side of a solve phase; returns the solution (zeros otherwise)."""
+        right-hand side of a solve phase; returns the solution (zeros otherwise), all in
+        ``dtype``."""
         import ctypes
 
-        b = np.zeros(self.n) if b is None else np.ascontiguousarray(b, dtype=np.float64)
+        dt = self.dtype
+        b = np.zeros(self.n, dtype=dt) if b is None else np.ascontiguousarray(b, dtype=dt)
         x = np.zeros_like(b)
         err = ctypes.c_int32(0)
         i32 = ctypes.POINTER(ctypes.c_int32)
-        f64 = ctypes.POINTER(ctypes.c_double)
-        data = np.zeros(1) if data is None else np.ascontiguousarray(data, dtype=np.float64)
+        vp = ctypes.c_void_p  # a, b and x are void* in MKL's signature: it reads dtype's bytes
+        data = np.zeros(1, dtype=dt) if data is None else np.ascontiguousarray(data, dtype=dt)
         self._f(self.pt.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)), ctypes.byref(ctypes.c_int32(1)),
                 ctypes.byref(ctypes.c_int32(1)), ctypes.byref(ctypes.c_int32(self.mtype)),
                 ctypes.byref(ctypes.c_int32(phase)), ctypes.byref(ctypes.c_int32(self.n)),
-                data.ctypes.data_as(f64), self.indptr.ctypes.data_as(i32), self.indices.ctypes.data_as(i32),
+                vp(data.ctypes.data), self.indptr.ctypes.data_as(i32), self.indices.ctypes.data_as(i32),
                 self.perm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(1)), self.iparm.ctypes.data_as(i32),
-                ctypes.byref(ctypes.c_int32(self.msglvl)), b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
+                ctypes.byref(ctypes.c_int32(self.msglvl)), vp(b.ctypes.data),
+                vp(x.ctypes.data), ctypes.byref(err))
         if err.value != 0:
             raise RuntimeError(f"PARDISO failed in phase {phase} with error {err.value}")
         return x
@@ -145,10 +155,30 @@ class Pardiso:
 
 
 class PardisoSolver(_Base):
-    name = "pardiso"
+    """PARDISO on one pattern (module docstring).  ``precision="mixed"``: the factor in single
+    precision (``iparm(28) = 1``: half the factor's memory, phase 22 1.5x faster at the 30 %
+    rheometer, but the corrections cost as much again: ``benchmarks/mixed_precision.py``), and
+    ``solve`` refines the solution in double precision against the double matrix (classical
+    mixed-precision iterative refinement, Moler 1967; Higham, "Accuracy and Stability of
+    Numerical Algorithms", §12.1)::
 
-    def __init__(self, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None):
+        x_0 = L^-1 b,   x_k = x_{k-1} + L^-1 (b - A x_{k-1})   (residual in double)
+
+    with ``L`` the single-precision factor.  ``e_k = |x_k - x_{k-1}| / |x_k|`` estimates the
+    error of ``x_{k-1}``, and ``rho = e_k / e_{k-1}`` the contraction, so the error of ``x_k``
+    is about ``e_k^2 / e_{k-1}`` (``e_0 = 1``); the refinement stops when that is below
+    ``TARGET``.  It converges when ``cond(A) u_single < 1``; if a step contracts by less than
+    half (or ``MAX_REFINE`` are not enough), the solve falls back to a double-precision factor
+    on the same pattern and order (``fallbacks`` counts them)."""
+    name = "pardiso"
+    TARGET = 1e-10  # predicted relative error of a mixed-precision solve (the tests' criterion is 1e-8)
+    MAX_REFINE = 8
+
+    def __init__(self, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None,
+                 precision: str = "double"):
         super().__init__(indptr, indices, n, upper)
+        if precision not in ("double", "mixed"):
+            raise ValueError(f"unknown precision {precision!r}")
         if upper:
             u_indptr, u_indices = indptr, indices
         else:
@@ -174,30 +204,71 @@ class PardisoSolver(_Base):
             # at 1.2 M unknowns; benchmarks/step.py); PARDISO still refines by itself after a
             # perturbed pivot, and cut-FEM refines once more on a large residual (``REFINE_ABOVE``)
             ps.set_iparm(8, 0)
+        self.precision = precision
+        if precision == "mixed":
+            ps.set_iparm(28, 1)  # single-precision values, factor and substitutions
+            ps.set_iparm(8, 0)  # the refinement is ``solve``'s, in double
         self._ps = ps
+        self._perm = None if perm is None else np.array(perm)
+        self._u = (u_indptr, u_indices)
         self._analysed = False
-        self._data = None
+        self._data = None  # the values (double), while a factor is held
+        self._values = None  # the values in the factor's precision
+        self.refinements = 0  # corrections of the last mixed-precision solve
+        self.fallbacks = 0
 
     def factorize(self, data):
         d = data if self.upper is None else data[self.upper]
+        v = np.ascontiguousarray(d, dtype=self._ps.dtype)
         if not self._analysed:
-            self._ps.call(11, d)
+            self._ps.call(11, v)
             self._analysed = True
-        self._ps.call(22, d)
+        self._ps.call(22, v)
         self.perturbed = int(self._ps.iparm[13])  # pivots PARDISO had to perturb (0: an exact LDL^T)
-        self._data = d
+        self._data, self._values = d, v
         self.n_factor += 1
 
     def solve(self, b):
         if self._data is None:
             raise RuntimeError("the factor was released: factorize again before solving")
-        return self._ps.call(33, self._data, np.ravel(b))
+        b = np.ravel(b)
+        if self.precision == "double":
+            return self._ps.call(33, self._values, b)
+        from .sparse import symmetric_matvec
+
+        U = sp.csr_matrix((self._data, self._u[1], self._u[0]), shape=(self.n, self.n))
+        dg = U.diagonal()
+        x = self._ps.call(33, self._values, b).astype(np.float64)
+        e_prev, xn = 1.0, max(float(np.linalg.norm(x)), 1e-300)
+        for k in range(1, self.MAX_REFINE + 1):
+            dx = self._ps.call(33, self._values, b - symmetric_matvec(U, x, dg)).astype(np.float64)
+            x += dx
+            e = float(np.linalg.norm(dx)) / xn
+            if e * e <= self.TARGET * e_prev:  # the predicted error of x
+                self.refinements = k
+                return x
+            if e > 0.5 * e_prev:  # no contraction: cond(A) u_single is not small
+                break
+            e_prev = e
+        return self._solve_double(b)
+
+    def _solve_double(self, b):
+        """The fallback: a double-precision factor on the same pattern and order, freed after."""
+        self.fallbacks += 1
+        self.refinements = self.MAX_REFINE
+        dbl = PardisoSolver(self._u[0], self._u[1], self.n, upper=True, perm=self._perm)
+        try:
+            dbl.factorize(self._data)
+            return dbl.solve(b)
+        finally:
+            dbl.release()
+            dbl._ps.free()
 
     def release(self):
         """Phase 0: MKL frees L and U (1.1 GB at the 30 % rheometer) and keeps the analysis."""
         if self._data is not None:
             self._ps.call(0, None)
-            self._data = None
+            self._data = self._values = None
 
     def __del__(self):
         try:
@@ -219,7 +290,9 @@ def resolved_solver(name: str) -> str:
     """The backend ``name`` stands for (``auto``: PARDISO when MKL loads, else SuperLU).
 
     ``pardiso``: with the method's own elimination order where it has one (cut-FEM: METIS
-    on the step's node graph, ``ordering.metis_order``), else PARDISO's; ``pardiso-grid``:
+    on the step's node graph, ``ordering.metis_order``), else PARDISO's; ``pardiso-mixed``: the
+    same order with a single-precision factor refined in double (``PardisoSolver``'s
+    ``mixed``: half the factor's memory, not faster at the 30 % rheometer); ``pardiso-grid``:
     cut-FEM's geometric nested dissection (``ordering.dissect``); ``pardiso-metis``: always
     PARDISO's METIS order with weighted matching (the reference direct solve)."""
     if name not in BACKENDS:
@@ -229,11 +302,15 @@ def resolved_solver(name: str) -> str:
     return name
 
 
-def make_solver(name: str, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None):
+def make_solver(name: str, indptr, indices, n, upper: bool = False, perm: np.ndarray | None = None,
+                precision: str = "double"):
     """The solver ``name`` (see ``resolved_solver``) for the pattern ``indptr, indices`` (the upper
     triangle of the symmetric matrix if ``upper``, else the whole matrix); ``perm``: an
-    elimination order for ``pardiso`` and ``pardiso-grid`` (ignored by the others)."""
+    elimination order for ``pardiso`` and ``pardiso-grid`` (ignored by the others);
+    ``precision``: ``mixed`` for a single-precision PARDISO factor refined in double
+    (``PardisoSolver``; SuperLU is always double)."""
     name = resolved_solver(name)
     if name == "superlu":
         return SuperLUSolver(indptr, indices, n, upper)
-    return PardisoSolver(indptr, indices, n, upper, perm if name in ("pardiso", "pardiso-grid") else None)
+    own = name in ("pardiso", "pardiso-mixed", "pardiso-grid")
+    return PardisoSolver(indptr, indices, n, upper, perm if own else None, precision if own else "double")

@@ -75,9 +75,10 @@ def merge_upper(n: int, a: sp.csr_matrix, e: sp.csr_matrix, keep: np.ndarray) ->
     return sp.csr_matrix((u_val, u_idx, u_ptr.astype(np.int32)), shape=(k, k))
 
 
-def symmetric_matvec(U: sp.csr_matrix, x: np.ndarray) -> np.ndarray:
-    """``A x`` for the symmetric ``A`` whose upper triangle is ``U``."""
-    return U @ x + U.T @ x - U.diagonal() * x
+def symmetric_matvec(U: sp.csr_matrix, x: np.ndarray, diag: np.ndarray | None = None) -> np.ndarray:
+    """``A x`` for the symmetric ``A`` whose upper triangle is ``U`` (``diag``: ``U``'s diagonal,
+    when the caller has it)."""
+    return U @ x + U.T @ x - (U.diagonal() if diag is None else diag) * x
 
 
 @numba.njit(cache=True)
