@@ -60,7 +60,8 @@ def test_ordered_solve_equals_the_direct_solve(name, mesh):
     """The fast paths (METIS on the vertex graph with a mixed-precision or a double factor, the
     geometric order; no matching) and PARDISO with its own METIS order and weighted matching
     solve the same system: the particle velocities agree to 1e-8 relative (the issue's
-    criterion; measured 1e-13 with double factors, 1e-11 mixed), and so do the wall reactions."""
+    criterion; measured 1e-13 with double factors, 1e-13 to 4e-11 mixed), and so do the wall
+    reactions."""
     F, P = dense(BOXES[name], 50, mesh)
     sols, methods = {}, {}
     for solver in ("pardiso", "pardiso-mixed", "pardiso-grid", "pardiso-metis"):
