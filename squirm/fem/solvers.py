@@ -214,7 +214,7 @@ class PardisoSolver(_Base):
         self._analysed = False
         self._data = None  # the values (double), while a factor is held
         self._values = None  # the values in the factor's precision
-        self.refinements = 0  # corrections of the last mixed-precision solve
+        self.refinements = 0  # corrections of the last mixed-precision solve (before a fallback, if any)
         self.fallbacks = 0
 
     def factorize(self, data):
@@ -244,8 +244,8 @@ class PardisoSolver(_Base):
             dx = self._ps.call(33, self._values, b - symmetric_matvec(U, x, dg)).astype(np.float64)
             x += dx
             e = float(np.linalg.norm(dx)) / xn
+            self.refinements = k
             if e * e <= self.TARGET * e_prev:  # the predicted error of x
-                self.refinements = k
                 return x
             if e > 0.5 * e_prev:  # no contraction: cond(A) u_single is not small
                 break
@@ -255,7 +255,6 @@ class PardisoSolver(_Base):
     def _solve_double(self, b):
         """The fallback: a double-precision factor on the same pattern and order, freed after."""
         self.fallbacks += 1
-        self.refinements = self.MAX_REFINE
         dbl = PardisoSolver(self._u[0], self._u[1], self.n, upper=True, perm=self._perm)
         try:
             dbl.factorize(self._data)
