@@ -459,7 +459,8 @@ def _viscosity_table(rows: list[dict], title: str) -> None:
     """One line per fraction and group (passive, active, active_b<beta>): eta_eff over the seeds,
     from how many runs and steps, its difference to the passive runs, the seeds a 5 % bar needs."""
     t = Table(title=title)
-    for col in ("fraction", "N", "runs", "eta_eff", "vs passive", "from", "seeds for 5 %", "whole-run mean (paper)"):
+    for col in ("fraction", "N", "runs", "eta_eff", "vs passive", "seed by seed", "from", "seeds for 5 %",
+                "whole-run mean (paper)"):
         t.add_column(col)
     for r in rows:
         groups = [k[:-4] for k in r if k.endswith("_eta")]
@@ -467,7 +468,11 @@ def _viscosity_table(rows: list[dict], title: str) -> None:
             frac, n = r[f"{lab}_area_fraction"], r[f"{lab}_n"]
             rel = (f"{100 * r[f'{lab}_vs_passive']:+.1f} % +/- {100 * r[f'{lab}_vs_passive_err']:.2g} %"
                    if f"{lab}_vs_passive" in r else "")
-            t.add_row(f"{frac:.3f}", str(n), lab, f"{r[f'{lab}_eta']:.4f} +/- {r[f'{lab}_err']:.2g}", rel,
+            seeds = r.get(f"{lab}_vs_passive_seeds", "")
+            by_seed = ", ".join(f"{100 * float(x):+.1f} %" for x in seeds.split())
+            if by_seed and math.isfinite(r[f"{lab}_vs_passive_seed_err"]):
+                by_seed += f" (scatter +/- {100 * r[f'{lab}_vs_passive_seed_err']:.2g} %)"
+            t.add_row(f"{frac:.3f}", str(n), lab, f"{r[f'{lab}_eta']:.4f} +/- {r[f'{lab}_err']:.2g}", rel, by_seed,
                       f"{r[f'{lab}_runs']} runs, {r[f'{lab}_samples']} of {r[f'{lab}_steps']} steps",
                       str(r[f"{lab}_seeds_for_5pct"]), f"{r[f'{lab}_eta_whole']:.4f}")
     _print_wide(t)

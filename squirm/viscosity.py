@@ -412,8 +412,21 @@ def table(runs: list[RunResult], finished_only: bool = True) -> list[dict]:
                 ea, sa, ep, sp = row[f"{lab}_eta"], row[f"{lab}_err"], row["passive_eta"], row["passive_err"]
                 row[f"{lab}_vs_passive"] = (ea - ep) / ep
                 row[f"{lab}_vs_passive_err"] = float(np.hypot(sa / ep, ea * sp / ep**2))
+                row.update(_by_seed(use, f, lab))
         rows.append(row)
     return rows
+
+
+def _by_seed(runs: list[RunResult], fraction: float, lab: str) -> dict:
+    """The active-vs-passive difference seed by seed, ``d_s = (eta_a,s - eta_p,s) / eta_p,s`` over
+    the seeds with both runs, and their scatter ``std_s(d_s) / sqrt(n)`` (n >= 2): a check of the
+    propagated ``<lab>_vs_passive_err`` that assumes nothing about the runs' own errors (with two
+    seeds it has one degree of freedom, so it is itself uncertain by a factor of about 2)."""
+    eta = {(r.label, r.seed): r.steady["mean"] for r in runs if r.fraction == fraction}
+    seeds = sorted(s for (l, s) in eta if l == lab and ("passive", s) in eta)
+    d = np.array([(eta[lab, s] - eta["passive", s]) / eta["passive", s] for s in seeds])
+    return {f"{lab}_vs_passive_seeds": " ".join(f"{x:+.4f}" for x in d),
+            f"{lab}_vs_passive_seed_err": float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else float("nan")}
 
 
 def status_rows(runs: list[RunResult]) -> list[dict]:

@@ -196,3 +196,21 @@ def test_the_papers_whole_run_mean_is_reported_beside_the_steady_window():
     assert a["eta_whole"] - a["eta"] == pytest.approx(0.05, abs=0.01)  # 40 steps x mean excess 0.5 / 400
     assert abs(a["eta"] - 2.0) < 5 * a["err"]
     assert [r["eta_whole"] for r in status_rows(runs)] == pytest.approx([r.eta_app.mean() for r in runs], rel=1e-14)
+
+
+def test_the_difference_is_also_reported_seed_by_seed_with_its_scatter():
+    """Per seed, d_s = (eta_a - eta_p) / eta_p of the two runs of that seed; the scatter is
+    std(d_s, ddof=1) / sqrt(n).  Constant series make every steady mean exact, so both are known
+    in closed form: d = (+0.10, +0.02), scatter |0.10 - 0.02| / 2 = 0.04."""
+    from squirm.viscosity import RunResult, table
+
+    def run(kind, seed, value):
+        return RunResult(f"{kind}{seed}", 0.3, kind, seed, 10, 0.3, 200, 200, 0.01, np.full(200, value), 1.0, {})
+
+    runs = [run("passive", 0, 2.0), run("active", 0, 2.2), run("passive", 1, 2.5), run("active", 1, 2.55),
+            run("active", 2, 9.0)]  # seed 2 has no passive run: left out of the seed-by-seed difference
+    (row,) = table(runs)
+    assert [float(x) for x in row["active_vs_passive_seeds"].split()] == pytest.approx([0.10, 0.02], abs=1e-12)
+    assert row["active_vs_passive_seed_err"] == pytest.approx(0.04, abs=1e-12)
+    (one,) = table(runs[:2])
+    assert one["active_vs_passive_seeds"] == "+0.1000" and np.isnan(one["active_vs_passive_seed_err"])
