@@ -471,7 +471,8 @@ def write_results(out: Path, runs: list[RunResult], prov: dict) -> list[dict]:
 
 def figures(runs: list[RunResult], out: Path, files: dict | None = None) -> list[Path]:
     """eta_app/eta0 against time, active and passive on one axis per fraction (paper Figs. 9-11),
-    eta_eff against the area fraction, and trajectories of the most dilute active run (Fig. 12)."""
+    eta_eff against the area fraction, and ``trajectories_<fraction>.png`` of one active run per
+    fraction (a finished one, the lowest seed; paper Fig. 12 is the 10 % one)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -512,11 +513,14 @@ def figures(runs: list[RunResult], out: Path, files: dict | None = None) -> list
         fig.savefig(p, dpi=130, bbox_inches="tight")
         plt.close(fig)
         made.append(p)
-    dilute = sorted((r for r in runs if r.kind == "active"), key=lambda r: (r.fraction, abs(r.beta), r.seed))
-    h5 = (files or {}).get(dilute[0].id) if dilute else None
-    if h5 is not None and Path(h5).exists():
-        from .io import read
-        from .plot import trajectories
+    for f in sorted({r.fraction for r in runs}):  # one active run per fraction: finished first, then the lowest seed
+        act = sorted((r for r in runs if r.fraction == f and r.kind == "active"),
+                     key=lambda r: (not r.finished, abs(r.beta), r.seed))
+        h5 = (files or {}).get(act[0].id) if act else None
+        if h5 is not None and Path(h5).exists():
+            from .io import read
+            from .plot import trajectories
 
-        made.append(trajectories(read(h5), out, n_max=8))
+            p = trajectories(read(h5), out, n_max=8)
+            made.append(p.replace(p.with_name(f"trajectories_{f:.3f}{p.suffix}")))
     return made

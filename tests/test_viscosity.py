@@ -38,7 +38,7 @@ def test_a_campaign_resumes_without_redoing_finished_runs(tmp_path, capsys):
     assert np.array_equal(a["position"]["value"][0], p["position"]["value"][0])  # one configuration per seed
     assert a["alpha"].max() > 0 and p["alpha"].max() == 0
     assert not np.array_equal(a["position"]["value"][0], read(out / "rheometer_0.050_active_s1.h5")["position"]["value"][0])
-    for fig in ("eta_0.050.png", "eta_eff.png", "trajectories.png"):
+    for fig in ("eta_0.050.png", "eta_eff.png", "trajectories_0.050.png"):
         assert (out / fig).exists()
     cut, gone = out / "rheometer_0.050_active_s1.h5", out / "rheometer_0.050_passive_s1.h5"
     whole = read(cut)
