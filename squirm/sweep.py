@@ -202,29 +202,36 @@ def _resumable(path: Path) -> bool:
 
 
 class Manifest:
-    """``OUT/manifest.csv``: one row per point, rewritten atomically (temp file + rename)."""
+    """``OUT/manifest.csv``: one row per point, rewritten atomically (temp file + rename).  The
+    rows of earlier sweeps on the same ``OUT`` whose points this one does not have are kept,
+    after this sweep's rows and unchanged (``others``), so that a directory filled by several
+    commands keeps the provenance of every run in it."""
 
     def __init__(self, out: Path, points: list[Point]):
         self.path = out / "manifest.csv"
         self.points = points
         self.rows = {p.id: {"id": p.id, "status": "pending", "seed": p.seed, **p.options} for p in points}
+        self.others = []
         if self.path.exists():
             with open(self.path, newline="") as f:
                 for r in csv.DictReader(f):
                     if r.get("id") in self.rows:
                         self.rows[r["id"]].update({k: v for k, v in r.items() if k not in self.points[0].options})
+                    elif r.get("id"):
+                        self.others.append(r)
 
     def update(self, result: dict) -> None:
         self.rows[result["id"]].update(result)
         self.write()
 
     def write(self) -> None:
-        keys = list(dict.fromkeys(k for r in self.rows.values() for k in r))
+        keys = list(dict.fromkeys(k for r in [*self.rows.values(), *self.others] for k in r))
         tmp = self.path.with_name(".manifest.csv.tmp")
         with open(tmp, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=keys)
             w.writeheader()
             w.writerows(self.rows[p.id] for p in self.points)
+            w.writerows(self.others)
         tmp.replace(self.path)
 
 

@@ -122,3 +122,21 @@ def test_bad_specs_are_one_line_errors(tmp_path, capsys):
         assert main(["sweep", str(p)]) == 2
         e = capsys.readouterr().err.strip()
         assert len(e.splitlines()) == 1 and what in e
+
+
+def test_a_manifest_keeps_the_rows_of_earlier_sweeps_on_the_same_directory(tmp_path):
+    """`squirm viscosity --n 450 --seeds 0,1` then `--seeds 0` on one --out: the second command's
+    points are a different set, and the rows of the first command's other runs must survive
+    (they are the only record of those runs' worker and elapsed time)."""
+    from squirm.sweep import Manifest, Point
+
+    first = Manifest(tmp_path, [Point(i, "rheometer", {"n": 3}, 0) for i in ("a", "b")])
+    for i in ("a", "b"):
+        first.update({"id": i, "status": "done", "elapsed_s": f"1{i}"})
+    second = Manifest(tmp_path, [Point(i, "rheometer", {"n": 3}, 0) for i in ("b", "c")])
+    second.update({"id": "c", "status": "done", "elapsed_s": "2c"})
+    rows = {r["id"]: r for r in _manifest(tmp_path)}
+    assert list(rows) == ["b", "c", "a"]  # this sweep's points first, then the others
+    assert (rows["a"]["status"], rows["a"]["elapsed_s"]) == ("done", "1a")  # kept as it was
+    assert (rows["b"]["status"], rows["b"]["elapsed_s"]) == ("done", "1b")  # read back, as before
+    assert rows["c"]["elapsed_s"] == "2c"
