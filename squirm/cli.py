@@ -425,9 +425,9 @@ def viscosity_cmd(
 
         with _ensemble_interrupts(out_dir, "squirm viscosity"):
             m = V.run_campaign(pts, out_dir, n_workers, scheduler, progress, finished, prov=prov)
-    runs = [r for r in V.collect(out_dir) if r.id in {p.id for p in pts}]
+    runs = V.collect(out_dir)  # every run of the directory: a campaign may be run in pieces (--n, --seeds)
     rows = V.write_results(out_dir, runs, prov)
-    V.figures(runs, out_dir, {p.id: out_dir / f"{p.id}.h5" for p in pts})
+    V.figures(runs, out_dir, {r.id: out_dir / f"{r.id}.h5" for r in runs})
     _viscosity_table(rows, f"squirm viscosity --phi {phi:g} -> {out_dir}")
     failed = [r for r in m.rows.values() if r["status"] != "done"]
     if failed:

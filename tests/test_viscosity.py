@@ -214,3 +214,18 @@ def test_the_difference_is_also_reported_seed_by_seed_with_its_scatter():
     assert row["active_vs_passive_seed_err"] == pytest.approx(0.04, abs=1e-12)
     (one,) = table(runs[:2])
     assert one["active_vs_passive_seeds"] == "+0.1000" and np.isnan(one["active_vs_passive_seed_err"])
+
+
+def test_a_campaign_run_in_pieces_reports_every_run_of_its_directory(tmp_path):
+    """`--seeds 1` and then `--seeds 0` on one --out: the second command's viscosity.csv, runs.csv
+    and manifest hold both seeds (before, they held only the last command's runs)."""
+    out = tmp_path / "v"
+    for seed in ("1", "0"):
+        assert main(["viscosity", *SMALL, "--seeds", seed, "--t-end", "0.02", "--out", str(out)]) == 0
+    (row,) = _rows(out / "viscosity.csv")
+    assert row["active_runs"] == "2" and row["passive_runs"] == "2"
+    assert len(row["active_vs_passive_seeds"].split()) == 2
+    assert {r["id"] for r in _rows(out / "runs.csv")} == {f"rheometer_0.050_{k}_s{s}" for k in ("active", "passive")
+                                                          for s in (0, 1)}
+    with open(out / "manifest.csv", newline="") as f:
+        assert sorted(r["status"] for r in csv.DictReader(f)) == ["done"] * 4
