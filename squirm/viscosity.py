@@ -25,6 +25,7 @@ simulation", §6.4), averaged over the seeds.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import os
@@ -289,8 +290,9 @@ class RunResult:
     def finished(self) -> bool:
         return self.steps >= self.planned
 
-    @property
+    @functools.cached_property
     def steady(self) -> dict:
+        """``rheology.steady_mean`` of the series, computed once (the table reads it per group and seed)."""
         return steady_mean(self.eta_app)
 
     @property
