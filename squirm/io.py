@@ -240,14 +240,27 @@ def open_file(path: str | Path):
             tmp.unlink(missing_ok=True)
 
 
-def complete_steps(f: h5py.File) -> int:
-    """Number of leading steps whose every value is present and matches its CRC."""
+def _step_groups(f: h5py.File) -> list[h5py.Group]:
+    obs = f.get("observables", {})
+    return [f[PARTICLES][s] for s in SERIES] + [obs[name] for name in sorted(obs)]
+
+
+def steps_written(f: h5py.File) -> int:
+    """Number of leading steps every series has a row for, from the dataset shapes alone
+    (no value read, no CRC checked): ``complete_steps`` unless a step is damaged, never
+    less.  Cheap enough to poll the files of a running campaign every few seconds."""
     pg = f[PARTICLES]
     if CRC not in f:  # written before the integrity record existed: trust the step counters
         return int(min(pg[n]["step"].shape[0] for n in ("velocity", "angular_velocity")))
-    obs = f.get("observables", {})
-    groups = [pg[s] for s in SERIES] + [obs[name] for name in sorted(obs)]
-    n = min([f[CRC]["step"].shape[0]] + [g[d].shape[0] for g in groups for d in ("step", "value")])
+    return int(min([f[CRC]["step"].shape[0]] + [g[d].shape[0] for g in _step_groups(f) for d in ("step", "value")]))
+
+
+def complete_steps(f: h5py.File) -> int:
+    """Number of leading steps whose every value is present and matches its CRC."""
+    n = steps_written(f)
+    if CRC not in f:
+        return n
+    groups = _step_groups(f)
     steps, times, crcs = (f[CRC][d][:n] for d in ("step", "time", "value"))
     values = [g["value"][:n] for g in groups]
     for k in range(n):

@@ -107,6 +107,20 @@ def _recorded(path: Path) -> tuple[int, float | None, float]:
     return K, (float(np.median(st[1:])) if len(st) > 1 else None), float(np.sum(st))
 
 
+def _written(path: Path) -> int:
+    """Steps a run file has rows for (``io.steps_written``: shapes only, for the progress
+    bar), 0 for a missing or unreadable file."""
+    from .io import DamagedFileError, open_file, steps_written
+
+    if not path.exists():
+        return 0
+    try:
+        with open_file(path) as f:
+            return steps_written(f)
+    except (DamagedFileError, OSError, KeyError):
+        return 0
+
+
 # options of a campaign's run that a file found under its name must have been run with
 SAME = {"dt": float, "t-end": float, "integrator": str, "radius": float, "method": str, "margin": float,
         "phi": float, "shear-rate": float, "passive": bool, "beta": float, "grid": int}
@@ -228,7 +242,8 @@ def provenance(argv: list[str] | None = None) -> dict:
 def run_campaign(pts: list[Point], out: Path, workers: int, scheduler: str | None = None, on_progress=None,
                  on_finish=None, poll_s: float = 5.0, prov: dict | None = None):
     """Every run not yet done (sweep semantics), with ``on_progress(steps_done, steps_total, counts)``
-    called every ``poll_s`` from the files' complete steps; ``campaign.json`` records the
+    called every ``poll_s`` from the rows the files have written (``io.steps_written``; a run
+    that reached its planned steps is not opened again); ``campaign.json`` records the
     provenance (``prov``, taken before the runs start) and wall time; returns the sweep's manifest."""
     prov = prov or provenance()
     out = Path(out)
@@ -237,11 +252,21 @@ def run_campaign(pts: list[Point], out: Path, workers: int, scheduler: str | Non
     counts = {"done": 0, "running": 0, "failed": 0, "pending": len(pts)}
     stop = threading.Event()
 
+    finished_runs: set[str] = set()  # reached their planned steps: not opened again
+
+    def written(p: Point) -> int:
+        n = planned_steps(p)
+        if p.id not in finished_runs:
+            k = _written(out / f"{p.id}.h5")
+            if k < n:
+                return k
+            finished_runs.add(p.id)
+        return n
+
     def poll():
         while not stop.wait(poll_s):
             if on_progress:
-                on_progress(sum(min(_recorded(out / f"{p.id}.h5")[0], planned_steps(p)) for p in pts
-                                if (out / f"{p.id}.h5").exists()), total, dict(counts))
+                on_progress(sum(written(p) for p in pts), total, dict(counts))
 
     def finished(c):
         counts.update(c)

@@ -48,3 +48,23 @@ def test_reader_ignores_a_half_written_step(tmp_path):
         g["value"][1] = 7.0
     d = read(path)
     assert len(d["position"]["value"]) == 1
+
+
+def test_steps_written_counts_rows_and_complete_steps_checks_them(tmp_path):
+    """`steps_written` (the campaign's progress poll) reads shapes only: on a sound file it
+    equals `complete_steps`; a step whose values no longer match their CRC still counts as
+    written but not as complete; a step without its CRC row is neither."""
+    from squirm.io import complete_steps, open_file, steps_written
+
+    path = tmp_path / "run.h5"
+    run_scene(single(Common(grid=30, radius=0.1, steps=3, dt=0.01), (0.4, 0.55), 0.3), path, quiet=True)
+    with open_file(path) as f:
+        assert steps_written(f) == complete_steps(f) == 3
+    with h5py.File(path, "a") as f:
+        f["particles/squirmers/velocity/value"][1, 0, 0] += 1.0  # step 1 damaged
+    with open_file(path) as f:
+        assert steps_written(f) == 3 and complete_steps(f) == 1
+    with h5py.File(path, "a") as f:
+        f["integrity/crc32/step"].resize(2, axis=0)  # step 2 lost its CRC
+    with open_file(path) as f:
+        assert steps_written(f) == 2 and complete_steps(f) == 1

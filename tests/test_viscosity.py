@@ -229,3 +229,23 @@ def test_a_campaign_run_in_pieces_reports_every_run_of_its_directory(tmp_path):
                                                           for s in (0, 1)}
     with open(out / "manifest.csv", newline="") as f:
         assert sorted(r["status"] for r in csv.DictReader(f)) == ["done"] * 4
+
+
+def test_the_progress_poll_counts_every_run_up_to_the_planned_total(tmp_path):
+    """`run_campaign`'s poll (every `poll_s`) reports steps that never decrease and never exceed
+    the planned total, and counts the first run's 5 steps while the second one (one worker)
+    sets up and runs (its setup alone is many polls); the files end with all their steps."""
+    from dataclasses import asdict
+
+    import squirm.viscosity as V
+    from squirm.scenes import Common
+
+    c = Common(grid=40, radius=0.05, dt=0.01, t_end=0.05)
+    pts = V.points(asdict(c), [0.05], 1.0, 1.0, [0])
+    seen = []
+    V.run_campaign(pts, tmp_path / "v", 1, on_progress=lambda done, total, n: seen.append((done, total)),
+                   poll_s=0.05)
+    assert seen and all(total == 10 for _, total in seen)
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and 0 <= done[0] and 5 <= done[-1] <= 10
+    assert all(read(tmp_path / "v" / f"{p.id}.h5")["complete_steps"] == 5 for p in pts)
