@@ -236,7 +236,21 @@ def provenance(argv: list[str] | None = None) -> dict:
         commit = "unknown"
     return {"commit": commit, "version": __version__,
             "command": " ".join(["squirm", *(sys.argv[1:] if argv is None else argv)]),
-            "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores, {platform.system()})"}
+            "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores, {platform.system()})",
+            "cpu": cpu_model()}
+
+
+def cpu_model() -> str:
+    """The processor's model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere): the same
+    step took 1.7x longer on one 2-core machine of this workplace than on another (README)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def run_campaign(pts: list[Point], out: Path, workers: int, scheduler: str | None = None, on_progress=None,

@@ -164,3 +164,29 @@ def test_divergence_stops_the_run_and_keeps_the_good_steps(tmp_path, capsys, mon
     assert rc == 3 and "diverged at step 2" in e and "particle 0" in e and "Traceback" not in e
     d = read(path)
     assert d["complete_steps"] == 2 and not d["damaged"] and np.isfinite(d["velocity"]["value"]).all()
+
+
+CARRY = os.path.join(os.path.dirname(__file__), "..", "scripts", "carry.sh")
+
+
+@pytest.mark.skipif(shutil.which("xz") is None, reason="scripts/carry.sh needs xz")
+def test_a_run_carried_to_another_directory_resumes_to_the_uninterrupted_run(tmp_path, reference):
+    """scripts/carry.sh: a stopped run packed on one machine and restored on the next resumes
+    bit for bit; a restore never replaces a run file already there, and a damaged pack is refused."""
+    src = tmp_path / "here" / "r.h5"
+    src.parent.mkdir()
+    assert main([*ARGS, "--steps", "3", "--out", str(src)]) == 0
+    pack, there = tmp_path / "carry", tmp_path / "there"
+    subprocess.run([CARRY, "save", str(pack), str(src)], check=True, capture_output=True)
+    subprocess.run([CARRY, "restore", str(pack), str(there)], check=True, capture_output=True)
+    assert (there / "r.h5").read_bytes() == src.read_bytes()
+    assert main(["run", "--resume", str(there / "r.h5"), "--steps", "8", "--quiet"]) == 0
+    _same_trajectory(read(there / "r.h5"), reference)
+    further = (there / "r.h5").read_bytes()
+    subprocess.run([CARRY, "restore", str(pack), str(there)], check=True, capture_output=True)
+    assert (there / "r.h5").read_bytes() == further  # kept: it is further on than the pack
+    sums = pack / "SHA256SUMS"
+    sums.write_text("0" * 64 + sums.read_text()[64:])
+    r = subprocess.run([CARRY, "restore", str(pack), str(tmp_path / "elsewhere")], capture_output=True, text=True)
+    assert r.returncode == 1 and "does not match" in r.stderr
+    assert not list((tmp_path / "elsewhere").glob("*.h5"))

@@ -78,8 +78,8 @@ def test_status_reports_runs_in_progress_and_the_exported_series_recompute_the_t
     for f in (out / "eta_app").glob("*.csv"):
         (res / "eta_app" / f.name).write_text(f.read_text())
     header = (res / "eta_app" / "rheometer_0.050_passive_s0.csv").read_text()
-    for key in ("# commit: ", "# campaign_commits: ", "# command: squirm viscosity", "# machine: ", "# wall_s: ",
-                "# grid: 40"):
+    for key in ("# commit: ", "# campaign_commits: ", "# command: squirm viscosity", "# machine: ", "# cpu: ",
+                "# wall_s: ", "# grid: 40"):
         assert key in header
     assert main(["viscosity", "--status", str(res)]) == 0
     from squirm.viscosity import collect, table
