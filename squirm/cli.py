@@ -340,7 +340,7 @@ def viscosity_cmd(
     scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster.")] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="Directory for the runs, manifest.csv, viscosity.csv, runs.csv, eta_app/*.csv, campaign.json and the figures; a rerun skips finished runs and continues interrupted ones.")] = Path("outputs/viscosity"),
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan and its wall-time estimate (measuring two steps if no run has recorded any), and stop.")] = False,
-    status: Annotated[Optional[Path], typer.Option("--status", help="Print the table of the runs in this directory (HDF5 files, finished or in progress, or a campaign's exported eta_app/*.csv) and stop; every other option is ignored.")] = None,
+    status: Annotated[Optional[Path], typer.Option("--status", help="Print the table of the runs in this directory (HDF5 files, finished or in progress, and a campaign's exported eta_app/*.csv of runs without one) and stop; every other option is ignored.")] = None,
 ):
     """Effective viscosity of active against passive suspensions (paper §6.4, Figs. 9-12), as a campaign."""
     from . import viscosity as V

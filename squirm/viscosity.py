@@ -320,6 +320,7 @@ class RunResult:
     wall_s: float
     meta: dict
     beta: float = 0.0
+    exported: bool = False  # read from a campaign's exported eta_app CSV, not from its run file
 
     @property
     def label(self) -> str:
@@ -395,19 +396,21 @@ def read_series(path: Path) -> RunResult:
             "wall_s": float, "beta": float}
     meta.setdefault("beta", "0")  # series written before --beta
     kw = {k: conv.get(k, str)(meta.pop(k)) for k in CSV_KEYS}
-    return RunResult(**kw, eta_app=np.asarray(rows), meta=meta)
+    return RunResult(**kw, eta_app=np.asarray(rows), meta=meta, exported=True)
 
 
 def collect(directory: Path) -> list[RunResult]:
-    """Every rheometer run in ``directory``: its HDF5 files (finished or in progress), else the
-    ``eta_app/*.csv`` series a campaign exported (what the repository keeps)."""
+    """Every rheometer run in ``directory``: its HDF5 files (finished or in progress), and the
+    ``eta_app/*.csv`` series a campaign exported (what the repository keeps; else
+    ``rheometer_*.csv``) of the runs with no HDF5 file there.  So a campaign continued on another
+    machine, its finished runs kept as CSV and its unfinished ones carried as run files
+    (``scripts/carry.sh``), reports all of them."""
     directory = Path(directory)
-    runs = [r for r in (_from_h5(p) for p in sorted(directory.glob("rheometer_*.h5"))) if r is not None]
-    if not runs:
-        runs = [read_series(p) for p in sorted((directory / "eta_app").glob("*.csv"))]
-        if not runs:
-            runs = [read_series(p) for p in sorted(directory.glob("rheometer_*.csv"))]
-    return runs
+    h5 = sorted(directory.glob("rheometer_*.h5"))
+    runs = [r for r in (_from_h5(p) for p in h5) if r is not None]
+    csvs = sorted((directory / "eta_app").glob("*.csv")) or sorted(directory.glob("rheometer_*.csv"))
+    have = {p.stem for p in h5}  # a run file, readable or not, is the run: never its older export
+    return runs + [r for r in (read_series(p) for p in csvs) if r.id not in have]
 
 
 def aggregate(runs: list[RunResult]) -> dict:
@@ -495,7 +498,8 @@ def write_results(out: Path, runs: list[RunResult], prov: dict) -> list[dict]:
         commits = [x.get("commit", "unknown") for x in json.loads(meta.read_text()).get("sessions", [])]
         prov = {**prov, "campaign_commits": " ".join(dict.fromkeys(commits))}
     for r in runs:
-        write_series(r, out / "eta_app" / f"{r.id}.csv", prov)
+        if not r.exported:  # an exported series keeps its own provenance
+            write_series(r, out / "eta_app" / f"{r.id}.csv", prov)
     rows = table(runs)
     for name, data in (("viscosity.csv", rows), ("runs.csv", status_rows(runs))):
         if not data:

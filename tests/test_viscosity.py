@@ -90,6 +90,34 @@ def test_status_reports_runs_in_progress_and_the_exported_series_recompute_the_t
     assert float(b["active_eta"]) == pytest.approx(a["active_eta"], rel=1e-12)
 
 
+def test_a_campaign_continued_elsewhere_reports_its_exported_runs_beside_its_carried_ones(tmp_path, capsys):
+    """On a new machine the finished runs exist only as their exported CSVs and an unfinished one
+    as its carried run file: continuing the latter gives the table of the whole campaign, and
+    the exports keep their own bytes (their provenance)."""
+    out = tmp_path / "v"
+    assert main(["viscosity", *SMALL, "--seeds", "0,1", "--t-end", "0.05", "--out", str(out)]) == 0
+    (whole,) = _rows(out / "viscosity.csv")
+    exported = {f.name: f.read_bytes() for f in (out / "eta_app").glob("*_s0.csv")}
+    assert len(exported) == 2
+    for f in out.glob("*_s0.h5"):  # finished on the old machine: only the exports came along
+        f.unlink()
+    rewrite_prefix(out / "rheometer_0.050_active_s1.h5", 3)  # carried mid-run
+    capsys.readouterr()
+    assert main(["viscosity", *SMALL, "--seeds", "1", "--t-end", "0.05", "--out", str(out)]) == 0
+    assert "1 to continue" in capsys.readouterr().out
+    assert not list(out.glob("*_s0.h5"))  # the exported runs were not run again
+    (again,) = _rows(out / "viscosity.csv")
+    assert again["active_runs"] == "2" and again["passive_runs"] == "2"
+    for key in ("active_eta", "passive_eta", "active_err", "passive_err"):
+        assert float(again[key]) == pytest.approx(float(whole[key]), rel=1e-12), key
+    assert {f.name: f.read_bytes() for f in (out / "eta_app").glob("*_s0.csv")} == exported
+    from squirm.viscosity import collect
+
+    kinds = {(r.id, r.exported) for r in collect(out)}
+    assert kinds == {("rheometer_0.050_active_s0", True), ("rheometer_0.050_passive_s0", True),
+                     ("rheometer_0.050_active_s1", False), ("rheometer_0.050_passive_s1", False)}
+
+
 def test_sweep_and_viscosity_do_not_import_the_command_line():
     code = ("import sys, squirm.sweep, squirm.viscosity\n"
             "assert 'squirm.cli' not in sys.modules, 'imported squirm.cli'\n")
