@@ -241,8 +241,8 @@ def provenance(argv: list[str] | None = None) -> dict:
 
 
 def cpu_model() -> str:
-    """The processor's model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere): the same
-    step took 1.7x longer on one 2-core machine of this workplace than on another (README)."""
+    """The processor's model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere), so
+    that recorded step times can be told apart by the machine that took them (README)."""
     try:
         with open("/proc/cpuinfo") as fh:
             for line in fh:
