@@ -6,7 +6,7 @@
 #
 # The run files of a campaign (outputs/, git-ignored) hold everything `squirm run --resume`
 # and `squirm viscosity` need to continue a run bit for bit from its last complete step.  A
-# session's machine may be new, so a run stopped mid-way is packed here (xz: ~3.7x smaller)
+# session's machine may be new, so a run stopped mid-way is packed here (xz: 11.3 MB -> 6.2-6.8 MB for a 350-step 20 % run)
 # and committed; the next session restores it and reruns the same `squirm viscosity` command.
 # `restore` never overwrites a run file that is already there (it may be further on).
 set -euo pipefail
