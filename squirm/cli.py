@@ -407,32 +407,35 @@ def viscosity_cmd(
     import time
 
     est = V.eta_seconds(plans, n_workers, setup)
+    plans = [r for r in plans if r.state != "exported"]  # finished elsewhere, kept as CSV: not run again
     done0 = sum(r.done for r in plans)
-    with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
-                  TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=err) as bar:
-        task = bar.add_task("campaign", total=sum(r.planned for r in plans), completed=done0, info="")
-        t0 = time.perf_counter()
+    failed = []
+    if plans:
+        with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
+                      TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=err) as bar:
+            task = bar.add_task("campaign", total=sum(r.planned for r in plans), completed=done0, info="")
+            t0 = time.perf_counter()
 
-        def progress(done, total, n):  # the rate of this session once steps come in, the plan's before
-            elapsed = time.perf_counter() - t0
-            left = elapsed * (total - done) / (done - done0) if done > done0 else \
-                (None if est is None else max(0.0, est - elapsed))
-            bar.update(task, completed=done, info=f"runs done {n['done']}, queued or running {n['running']}, failed "
-                                                   f"{n['failed']}; about {V.hms(left)} left")
+            def progress(done, total, n):  # the rate of this session once steps come in, the plan's before
+                elapsed = time.perf_counter() - t0
+                left = elapsed * (total - done) / (done - done0) if done > done0 else \
+                    (None if est is None else max(0.0, est - elapsed))
+                bar.update(task, completed=done, info=f"runs done {n['done']}, queued or running {n['running']}, failed "
+                                                       f"{n['failed']}; about {V.hms(left)} left")
 
-        def finished(n):
-            bar.console.print(f"runs: done {n['done']}, queued or running {n['running']}, failed {n['failed']}", markup=False)
+            def finished(n):
+                bar.console.print(f"runs: done {n['done']}, queued or running {n['running']}, failed {n['failed']}", markup=False)
 
-        with _ensemble_interrupts(out_dir, "squirm viscosity"):
-            m = V.run_campaign(pts, out_dir, n_workers, scheduler, progress, finished, prov=prov)
+            with _ensemble_interrupts(out_dir, "squirm viscosity"):
+                m = V.run_campaign([r.point for r in plans], out_dir, n_workers, scheduler, progress, finished, prov=prov)
+        failed = [r for r in m.rows.values() if r["status"] != "done"]
     runs = V.collect(out_dir)  # every run of the directory: a campaign may be run in pieces (--n, --seeds)
     rows = V.write_results(out_dir, runs, prov)
     V.figures(runs, out_dir, {r.id: out_dir / f"{r.id}.h5" for r in runs})
     _viscosity_table(rows, f"squirm viscosity --phi {phi:g} -> {out_dir}")
-    failed = [r for r in m.rows.values() if r["status"] != "done"]
     if failed:
         err.print(f"squirm: error: run {failed[0]['id']} failed: {failed[0].get('error', '')} "
-                  f"({len(failed)} of {len(pts)} not done; rerun to continue)", markup=False, soft_wrap=True)
+                  f"({len(failed)} of {len(plans)} not done; rerun to continue)", markup=False, soft_wrap=True)
         raise typer.Exit(1)
 
 
@@ -473,7 +476,8 @@ def _viscosity_table(rows: list[dict], title: str) -> None:
             if by_seed and math.isfinite(r[f"{lab}_vs_passive_seed_err"]):
                 by_seed += f" (scatter +/- {100 * r[f'{lab}_vs_passive_seed_err']:.2g} %)"
             t.add_row(f"{frac:.3f}", str(n), lab, f"{r[f'{lab}_eta']:.4f} +/- {r[f'{lab}_err']:.2g}", rel, by_seed,
-                      f"{r[f'{lab}_runs']} runs, {r[f'{lab}_samples']} of {r[f'{lab}_steps']} steps",
+                      f"{r[f'{lab}_runs']} run{'s' if r[f'{lab}_runs'] != 1 else ''}, {r[f'{lab}_samples']} of "
+                      f"{r[f'{lab}_steps']} steps",
                       str(r[f"{lab}_seeds_for_5pct"]), f"{r[f'{lab}_eta_whole']:.4f}")
     _print_wide(t)
 

@@ -85,13 +85,13 @@ class RunPlan:
     path: Path
     planned: int
     done: int  # complete steps in its file
-    state: str  # done, partial, missing
+    state: str  # done, partial, missing; exported: done, kept only as its eta_app CSV (not run again)
     step_s: float | None = None  # seconds per step: recorded in its file, or borrowed (source)
     source: str = ""
 
     @property
     def remaining(self) -> int:
-        return 0 if self.state == "done" else self.planned - self.done
+        return 0 if self.state in ("done", "exported") else self.planned - self.done
 
 
 def _recorded(path: Path) -> tuple[int, float | None, float]:
@@ -134,18 +134,35 @@ def mismatch(point: Point, path: Path) -> str | None:
         par = read(path)["parameters"]
     except (DamagedFileError, OSError, KeyError):
         return None  # a damaged file is the sweep's to redo
+    return _differs(point, {key: par.get(key.replace("-", "_"), 0.0 if key == "beta" else None) for key in SAME}, path)
+
+
+def _differs(point: Point, had: dict, where) -> str | None:
+    """The first ``SAME`` option that ``had`` (what a run was made with; a key it lacks is not
+    compared) gives otherwise than ``point`` asks, as a sentence about ``where``, or None."""
     for key, cast in SAME.items():
         want = point.options.get(key, 0.0 if key == "beta" else None)
-        have = par.get(key.replace("-", "_"), 0.0 if key == "beta" else None)
-        if want is None or (key == "grid" and str(want).strip().lower() == "auto"):
+        if key not in had or want is None or (key == "grid" and str(want).strip().lower() == "auto"):
             continue
+        have = had[key]
         try:
             same = cast(have) == cast(want) if cast is not float else math.isclose(float(have), float(want), rel_tol=1e-12)
         except (TypeError, ValueError):
             same = False
         if not same:
-            return f"{path} was run with {key} = {have}, this campaign asks for {want}"
+            return f"{where} was run with {key} = {have}, this campaign asks for {want}"
     return None
+
+
+def export_mismatch(point: Point, r: "RunResult", path: Path) -> str | None:
+    """``mismatch`` for a run kept only as its exported series (its CSV header has no
+    shear rate: that one is not compared; ``t-end`` is compared as the planned steps)."""
+    m = r.meta
+    had = {"dt": r.dt, "beta": r.beta, "passive": r.kind == "passive",
+           **{k: m[k] for k in ("integrator", "radius", "method", "margin", "phi", "grid") if k in m}}
+    if r.planned != planned_steps(point):
+        return f"{path} was run to {r.planned} steps of dt = {r.dt:g}, this campaign asks for {planned_steps(point)}"
+    return _differs(point, had, path)
 
 
 def plan(pts: list[Point], out: Path) -> list[RunPlan]:
@@ -160,6 +177,9 @@ def plan(pts: list[Point], out: Path) -> list[RunPlan]:
         state = file_state(path)
         if state != "missing" and (why := mismatch(p, path)):
             raise InputError("--out", f"{why}: give another --out, or the options it was run with")
+        if state == "missing" and (r := _finished_export(p, Path(out))):
+            plans.append(RunPlan(p, path, r.planned, r.steps, "exported", r.wall_s / max(1, r.steps), "exported"))
+            continue
         K, s, _ = _recorded(path) if state != "missing" else (0, None, 0.0)
         plans.append(RunPlan(p, path, planned_steps(p), K, state, s, "recorded" if s else ""))
     known = [r for r in plans if r.step_s]
@@ -169,6 +189,24 @@ def plan(pts: list[Point], out: Path) -> list[RunPlan]:
             r.step_s, r.source = (float(np.median(same)), "same fraction") if same else \
                 (float(np.median([k.step_s for k in known])), "other fractions")
     return plans
+
+
+def _finished_export(p: Point, out: Path) -> "RunResult | None":
+    """The run ``p`` as its exported ``eta_app/<id>.csv``, if that is finished (its run file
+    gone, as on a new machine: it is done, not to be run again); an export made with other
+    options is an ``InputError``, as a run file is."""
+    from .scenes import InputError
+
+    path = out / "eta_app" / f"{p.id}.csv"
+    if not path.exists():
+        return None
+    try:
+        r = read_series(path)
+    except (OSError, KeyError, ValueError, IndexError):
+        return None  # not a series this code wrote: the run is missing
+    if why := export_mismatch(p, r, path):
+        raise InputError("--out", f"{why}: give another --out, or the options it was run with")
+    return r if r.finished else None
 
 
 def probe(point: Point, workers: int) -> tuple[float, float]:
@@ -209,9 +247,11 @@ def hms(seconds: float | None) -> str:
 
 def plan_lines(plans: list[RunPlan], workers: int, eta: float | None, how: str) -> list[str]:
     """The plan as printed before any run starts (and alone by ``--dry-run``)."""
-    n = {s: sum(r.state == s for r in plans) for s in ("done", "partial", "missing")}
+    n = {s: sum(r.state == s for r in plans) for s in ("done", "exported", "partial", "missing")}
     steps = sum(r.remaining for r in plans)
-    lines = [f"plan: {len(plans)} runs ({n['done']} done, {n['partial']} to continue, {n['missing']} to start), "
+    kept = f", {n['exported']} of them kept as eta_app CSV" if n["exported"] else ""
+    lines = [f"plan: {len(plans)} runs ({n['done'] + n['exported']} done{kept}, {n['partial']} to continue, "
+             f"{n['missing']} to start), "
              f"{steps} steps to go on {workers} worker{'s' if workers != 1 else ''}; estimated wall time "
              f"{hms(eta)} ({how})"]
     for r in plans:
@@ -299,7 +339,8 @@ def run_campaign(pts: list[Point], out: Path, workers: int, scheduler: str | Non
         prev = json.loads(meta.read_text()) if meta.exists() else {}
         sessions = prev.get("sessions", []) + [{**prov, "start": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(t0)),
                                                 "wall_s": round(time.time() - t0, 1)}]
-        meta.write_text(json.dumps({"runs": [p.id for p in pts], "sessions": sessions}, indent=1))
+        runs = list(dict.fromkeys(prev.get("runs", []) + [p.id for p in pts]))  # a campaign run in pieces: all of them
+        meta.write_text(json.dumps({"runs": runs, "sessions": sessions}, indent=1))
     return m
 
 

@@ -45,6 +45,7 @@ def test_a_campaign_resumes_without_redoing_finished_runs(tmp_path, capsys):
     rewrite_prefix(cut, 2)
     assert read(cut)["complete_steps"] == 2
     gone.unlink()
+    (out / "eta_app" / f"{gone.stem}.csv").unlink()  # else its finished export stands for it (next test)
     kept = {p: p.stat().st_mtime_ns for p in out.glob("*_s0.h5")}
     capsys.readouterr()
     assert main(args) == 0
@@ -103,8 +104,11 @@ def test_a_campaign_continued_elsewhere_reports_its_exported_runs_beside_its_car
         f.unlink()
     rewrite_prefix(out / "rheometer_0.050_active_s1.h5", 3)  # carried mid-run
     capsys.readouterr()
-    assert main(["viscosity", *SMALL, "--seeds", "1", "--t-end", "0.05", "--out", str(out)]) == 0
-    assert "1 to continue" in capsys.readouterr().out
+    # the whole campaign's command: the exported runs are done, not started again
+    assert main(["viscosity", *SMALL, "--seeds", "0,1", "--t-end", "0.05", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "plan: 4 runs (3 done, 2 of them kept as eta_app CSV, 1 to continue, 0 to start), 2 steps to go" in text
+    assert "rheometer_0.050_active_s0: exported, 5 of 5 steps" in text
     assert not list(out.glob("*_s0.h5"))  # the exported runs were not run again
     (again,) = _rows(out / "viscosity.csv")
     assert again["active_runs"] == "2" and again["passive_runs"] == "2"
@@ -116,6 +120,15 @@ def test_a_campaign_continued_elsewhere_reports_its_exported_runs_beside_its_car
     kinds = {(r.id, r.exported) for r in collect(out)}
     assert kinds == {("rheometer_0.050_active_s0", True), ("rheometer_0.050_passive_s0", True),
                      ("rheometer_0.050_active_s1", False), ("rheometer_0.050_passive_s1", False)}
+    # every run kept only as its export: nothing to run, the same table
+    for f in out.glob("*.h5"):
+        f.unlink()
+    assert main(["viscosity", *SMALL, "--seeds", "0,1", "--t-end", "0.05", "--out", str(out)]) == 0
+    assert "plan: 4 runs (4 done, 4 of them kept as eta_app CSV, 0 to continue, 0 to start), 0 steps" in \
+        capsys.readouterr().out
+    assert not list(out.glob("*.h5"))
+    (last,) = _rows(out / "viscosity.csv")
+    assert float(last["active_eta"]) == pytest.approx(float(whole["active_eta"]), rel=1e-12)
 
 
 def test_sweep_and_viscosity_do_not_import_the_command_line():
@@ -190,6 +203,15 @@ def test_a_rerun_with_other_options_on_the_same_out_is_refused(tmp_path, capsys)
     assert "was run with integrator = ab2, this campaign asks for euler" in capsys.readouterr().err
     assert main(["viscosity", *SMALL, "--t-end", "0.04", "--out", str(out), "--dry-run"]) == 2
     assert "t-end" in capsys.readouterr().err
+    for f in out.glob("*.h5"):  # kept only as the exported series: refused the same way
+        f.unlink()
+    assert main(["viscosity", *SMALL, "--t-end", "0.02", "--integrator", "euler", "--out", str(out), "--dry-run"]) == 2
+    assert "rheometer_0.050_active_s0.csv was run with integrator = ab2, this campaign asks for euler" in \
+        capsys.readouterr().err
+    assert main(["viscosity", *SMALL, "--t-end", "0.04", "--out", str(out), "--dry-run"]) == 2
+    assert "was run to 2 steps of dt = 0.01, this campaign asks for 4" in capsys.readouterr().err
+    assert main(["viscosity", *SMALL, "--t-end", "0.02", "--out", str(out), "--dry-run"]) == 0
+    assert "2 runs (2 done, 2 of them kept as eta_app CSV" in capsys.readouterr().out
 
 
 def test_the_default_campaign_is_the_papers_150_300_450_disks(tmp_path, capsys):
