@@ -279,6 +279,11 @@ def test_a_campaign_run_in_pieces_reports_every_run_of_its_directory(tmp_path):
                                                           for s in (0, 1)}
     with open(out / "manifest.csv", newline="") as f:
         assert sorted(r["status"] for r in csv.DictReader(f)) == ["done"] * 4
+    import json
+
+    meta = json.loads((out / "campaign.json").read_text())  # every piece's runs, not the last command's
+    assert meta["runs"] == [f"rheometer_0.050_{k}_s{s}" for s in (1, 0) for k in ("active", "passive")]
+    assert len(meta["sessions"]) == 2
 
 
 def test_the_progress_poll_counts_every_run_up_to_the_planned_total(tmp_path):
