@@ -9,7 +9,8 @@ grid auto, one warm-up step, then ``repeat`` steps) in a fresh process under eac
 ``GLIBC_TUNABLES``, alternately ``--alternate`` times each, so that the shared machine loads
 them alike, and reports per run the median step, the child's user and system CPU seconds and
 minor faults (``getrusage(RUSAGE_CHILDREN)`` around it), its peak memory, and the particle
-velocities of the warm-up step; then the medians per variant, the step ratio baseline /
+velocities of the warm-up step.  ``step.py`` calls ``runner.keep_freed_memory`` as a run does;
+every variant but ``mallopt`` turns it off (``SQUIRM_GLIBC_DEFAULTS=1``).  Then the medians per variant, the step ratio baseline /
 variant, and the largest relative difference of the velocities against the baseline (an
 allocator must not change a single bit of the result).
 
@@ -39,13 +40,15 @@ VARIANTS = {
     "thp": "glibc.malloc.hugetlb=1",
     "reuse": "glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776",
     "reuse+thp": "glibc.malloc.mmap_max=0:glibc.malloc.trim_threshold=1099511627776:glibc.malloc.hugetlb=1",
+    "mallopt": "mallopt",  # squirm's own default: runner.keep_freed_memory (the same as reuse)
 }
 
 
 def _run(row: str, tunables: str) -> dict:
     env = dict(os.environ)
     env.pop("GLIBC_TUNABLES", None)
-    if tunables:
+    env["SQUIRM_GLIBC_DEFAULTS"] = "0" if tunables == "mallopt" else "1"
+    if tunables and tunables != "mallopt":
         env["GLIBC_TUNABLES"] = tunables
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = subprocess.run([sys.executable, str(HERE / "benchmarks" / "step.py"), "--scene-row", row],

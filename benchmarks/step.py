@@ -186,6 +186,9 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
     from squirm.rheology import eta_app
     from squirm.scenes import Common, build_method, rheometer, suspension
 
+    from squirm.runner import keep_freed_memory
+
+    keep_freed_memory()  # as a run does (runner.run_scene); SQUIRM_GLIBC_DEFAULTS=1 measures without
     c = Common(grid=grid, radius=R, solver=solver, seed=seed)
     sc = rheometer(c, n=n) if scene == "rheometer" else suspension(c, n=n)
     t0 = time.perf_counter()

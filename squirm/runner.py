@@ -58,6 +58,31 @@ def _graceful():
             signal.signal(s, h)
 
 
+def keep_freed_memory() -> bool:
+    """Keep the memory a step frees in the process for the next step (glibc only).
+
+    By default glibc returns every block above its mmap threshold to the kernel on ``free``,
+    so each step faults the same large arrays in again, 4 KiB at a time: a fifth of a 30 %
+    rheometer step's CPU went to the kernel (``benchmarks/malloc_env.py``, README "One step of
+    the 30 % rheometer, measured").  ``mallopt(M_MMAP_MAX, 0)`` puts every block in the heap and
+    ``mallopt(M_TRIM_THRESHOLD, 2 GiB)`` keeps the heap's free top; the arithmetic is untouched
+    (bit-identical velocities), the peak memory grows (3.7 -> 5.1 GB at 450 disks).  No-op off
+    glibc or with ``SQUIRM_GLIBC_DEFAULTS=1`` (the benchmark's baseline).  True if both took."""
+    import ctypes
+    import ctypes.util
+    import os
+
+    if os.environ.get("SQUIRM_GLIBC_DEFAULTS") == "1":
+        return False
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    M_TRIM_THRESHOLD, M_MMAP_MAX = -1, -4  # malloc.h
+    return bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, 2**31 - 1))
+
+
 @dataclass
 class State:
     """Where a run continues from: configuration ``step``, its time, the AB2 history."""
@@ -77,6 +102,7 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
     """
     console = console or Console(stderr=True)
     c = scene.common
+    keep_freed_memory()
     t0 = time.perf_counter()
     method = build_method(scene.box, c)
     smesh = method.fluid.smesh
