@@ -264,6 +264,10 @@ def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, work
         n = workers or max(1, os.cpu_count() or 1)
         threads = str(max(1, (os.cpu_count() or 1) // n))
         env = {k: threads for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+        # a point runs in a worker's thread: one malloc arena, so that the heap that
+        # runner.keep_freed_memory keeps is the one the run allocates from (a thread's own
+        # arena unmaps its heaps when they empty, and the next step faults them in again)
+        env["MALLOC_ARENA_MAX"] = "1"
         # Dask's own ERROR logs are shutdown races (a worker's heartbeat to a scheduler closed by
         # SIGTERM, printed as a traceback): a run's failure reaches the manifest through its future
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
