@@ -235,6 +235,26 @@ class Manifest:
         tmp.replace(self.path)
 
 
+def worker_environ(env: dict[str, str]) -> dict[str, str]:
+    """The environment a Dask worker process must have when it starts (Nanny's pre-spawn-environ).
+
+    A point runs in a worker's thread, and a thread's malloc arena gives its heaps back to the
+    kernel whenever they empty and serves blocks over 64 MiB (the factor, the matrix) by mmap
+    whatever mallopt says, so every step faults its arrays in again (~32 000 faults/s, a tenth
+    of the worker's CPU in the kernel).  ``MALLOC_ARENA_MAX=1`` puts the thread in the main
+    arena, whose freed memory ``runner.keep_freed_memory`` keeps.  glibc reads it once, when the
+    process starts: set through ``LocalCluster(env=...)`` it arrives too late (Dask sets those
+    after the spawn), so it goes here.  ``SQUIRM_GLIBC_DEFAULTS=1`` leaves it out.
+    """
+    import dask
+
+    pre = {k: str(v) for k, v in (dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {}).items()}
+    pre.update(env)
+    if os.environ.get("SQUIRM_GLIBC_DEFAULTS") != "1":
+        pre["MALLOC_ARENA_MAX"] = "1"
+    return pre
+
+
 def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, workers: int | None = None,
               retry_failed: bool = False, progress=None, on_start=None) -> Manifest:
     """Run every point not yet done on Dask; returns the manifest.
@@ -242,6 +262,7 @@ def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, work
     ``progress(counts)`` is called with ``{done, running, failed, pending}`` as points
     finish; ``on_start(client)`` once the cluster is up (tests use it to kill a worker).
     """
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     out = Path(out)
@@ -264,14 +285,11 @@ def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, work
         n = workers or max(1, os.cpu_count() or 1)
         threads = str(max(1, (os.cpu_count() or 1) // n))
         env = {k: threads for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
-        # a point runs in a worker's thread: one malloc arena, so that the heap that
-        # runner.keep_freed_memory keeps is the one the run allocates from (a thread's own
-        # arena unmaps its heaps when they empty, and the next step faults them in again)
-        env["MALLOC_ARENA_MAX"] = "1"
         # Dask's own ERROR logs are shutdown races (a worker's heartbeat to a scheduler closed by
         # SIGTERM, printed as a traceback): a run's failure reaches the manifest through its future
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               env=env, silence_logs=50)
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(env)}):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   env=env, silence_logs=50)
         client = Client(cluster)
     else:
         client = Client(scheduler)
