@@ -239,7 +239,7 @@ def worker_environ(env: dict[str, str]) -> dict[str, str]:
     """The environment a Dask worker process must have when it starts (Nanny's pre-spawn-environ).
 
     A point runs in a worker's thread, and a thread's malloc arena gives its heaps back to the
-    kernel whenever they empty and serves blocks over 64 MiB (the factor, the matrix) by mmap
+    kernel whenever they empty and serves blocks over 64 MiB (a step's largest arrays) by mmap
     whatever mallopt says, so every step faults its arrays in again (~32 000 faults/s, a tenth
     of the worker's CPU in the kernel).  ``MALLOC_ARENA_MAX=1`` puts the thread in the main
     arena, whose freed memory ``runner.keep_freed_memory`` keeps.  glibc reads it once, when the
@@ -289,7 +289,7 @@ def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, work
         # SIGTERM, printed as a traceback): a run's failure reaches the manifest through its future
         with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(env)}):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   env=env, silence_logs=50)
+                                   silence_logs=50)
         client = Client(cluster)
     else:
         client = Client(scheduler)
