@@ -128,6 +128,9 @@ def scene_command(name: str, exclusive: tuple = (), **defaults):
         ctx_param = inspect.Parameter("ctx", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=typer.Context)
         cfg = inspect.Parameter("config", inspect.Parameter.KEYWORD_ONLY, default=None, annotation=ConfigOpt)
         wrapper.__signature__ = inspect.Signature([ctx_param] + own + shared + [cfg])
+        # typer (0.29.5 on) takes a parameter's annotation from get_type_hints first, and
+        # functools.wraps copied fn's plain ``out_path: Path``: the annotations must be the new ones
+        wrapper.__annotations__ = {p.name: p.annotation for p in wrapper.__signature__.parameters.values()}
         return run_app.command(name)(wrapper)
 
     return deco

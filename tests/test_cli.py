@@ -61,6 +61,28 @@ def test_console_script_help_lists_units():
     assert "[radians]" in r.stdout and "[box units]" in r.stdout
 
 
+def test_every_option_of_every_command_has_its_name_and_a_help_text():
+    """``--help`` explains every option: no option of any command is bare, and the shared output
+    options keep their names (typer 0.29.5 took ``out_path: Path`` from the scene function's own
+    annotations and offered a bare ``--out-path``; a substring check of ``--help`` missed it)."""
+    import typer.main
+
+    from squirm.cli import app
+
+    group = typer.main.get_command(app)
+    commands = [(f"{g} {n}", c) for g, grp in group.commands.items()
+                for n, c in getattr(grp, "commands", {g: grp}).items()]
+    assert len(commands) >= 12
+    for name, cmd in commands:
+        for p in cmd.params:
+            if p.param_type_name == "option":
+                assert p.help, f"squirm {name}: {p.opts} has no help"
+        if name.startswith("run "):
+            opts = {o for p in cmd.params for o in p.opts}
+            assert {"--out", "--overwrite", "--quiet", "--config", "--check"} <= opts, name
+            assert "--out-path" not in opts, name
+
+
 def test_unwritable_output_fails_before_any_work(tmp_path, capsys):
     blocker = tmp_path / "file.txt"
     blocker.write_text("not a directory")
