@@ -277,7 +277,26 @@ def provenance(argv: list[str] | None = None) -> dict:
     return {"commit": commit, "version": __version__,
             "command": " ".join(["squirm", *(sys.argv[1:] if argv is None else argv)]),
             "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores, {platform.system()})",
-            "cpu": cpu_model()}
+            "cpu": cpu_model(), "packages": package_versions()}
+
+
+# the numerical stack whose versions decide a step's time (and, at round-off, its arithmetic)
+STACK = ("numpy", "scipy", "scikit-fem", "mkl", "pypardiso", "numba", "pymetis", "osqp", "h5py", "dask")
+
+
+def package_versions(names: tuple[str, ...] = STACK) -> str:
+    """``name version`` of each installed package of ``names``, comma-separated (``importlib.metadata``;
+    absent ones left out), so that step times of two sessions can be told apart by the software
+    as well as by ``cpu_model``."""
+    from importlib import metadata
+
+    out = []
+    for n in names:
+        try:
+            out.append(f"{n} {metadata.version(n)}")
+        except metadata.PackageNotFoundError:
+            pass
+    return ", ".join(out)
 
 
 def cpu_model() -> str:

@@ -80,7 +80,7 @@ def test_status_reports_runs_in_progress_and_the_exported_series_recompute_the_t
         (res / "eta_app" / f.name).write_text(f.read_text())
     header = (res / "eta_app" / "rheometer_0.050_passive_s0.csv").read_text()
     for key in ("# commit: ", "# campaign_commits: ", "# command: squirm viscosity", "# machine: ", "# cpu: ",
-                "# wall_s: ", "# grid: 40"):
+                "# packages: numpy ", "# wall_s: ", "# grid: 40"):
         assert key in header
     assert main(["viscosity", "--status", str(res)]) == 0
     from squirm.viscosity import collect, table
@@ -284,6 +284,7 @@ def test_a_campaign_run_in_pieces_reports_every_run_of_its_directory(tmp_path):
     meta = json.loads((out / "campaign.json").read_text())  # every piece's runs, not the last command's
     assert meta["runs"] == [f"rheometer_0.050_{k}_s{s}" for s in (1, 0) for k in ("active", "passive")]
     assert len(meta["sessions"]) == 2
+    assert all("scipy " in s["packages"] for s in meta["sessions"])  # the software of each piece
 
 
 def test_the_progress_poll_counts_every_run_up_to_the_planned_total(tmp_path):
