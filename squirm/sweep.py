@@ -255,6 +255,26 @@ def worker_environ(env: dict[str, str]) -> dict[str, str]:
     return pre
 
 
+# Dask's housekeeping, at its defaults, costs a point a tenth of a core: each worker's event loop
+# samples the point thread's stack every 10 ms (its profiler) and each server ticks every 20 ms,
+# reads psutil every 0.5 s and the nanny every 0.1 s (README "One step of the 30 % rheometer,
+# measured").  A point runs for minutes to hours, so these run a hundred times less often.
+QUIET_DASK = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.tick.limit": "60s",
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,  # one long point per worker: nothing to steal
+    "distributed.scheduler.active-memory-manager.start": False,  # no data kept between points
+}
+
+
+def quiet_dask() -> dict:
+    """``QUIET_DASK``, unless ``SQUIRM_DASK_DEFAULTS=1`` (to measure against Dask's defaults)."""
+    return {} if os.environ.get("SQUIRM_DASK_DEFAULTS") == "1" else dict(QUIET_DASK)
+
+
 def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, workers: int | None = None,
               retry_failed: bool = False, progress=None, on_start=None) -> Manifest:
     """Run every point not yet done on Dask; returns the manifest.
@@ -287,10 +307,11 @@ def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, work
         env = {k: threads for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
         # Dask's own ERROR logs are shutdown races (a worker's heartbeat to a scheduler closed by
         # SIGTERM, printed as a traceback): a run's failure reaches the manifest through its future
-        with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(env)}):
+        # the nannies keep the configuration they were made with and hand it to their workers
+        with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(env), **quiet_dask()}):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                    silence_logs=50)
-        client = Client(cluster)
+            client = Client(cluster)
     else:
         client = Client(scheduler)
     try:

@@ -140,3 +140,37 @@ def test_a_manifest_keeps_the_rows_of_earlier_sweeps_on_the_same_directory(tmp_p
     assert (rows["a"]["status"], rows["a"]["elapsed_s"]) == ("done", "1a")  # kept as it was
     assert (rows["b"]["status"], rows["b"]["elapsed_s"]) == ("done", "1b")  # read back, as before
     assert rows["c"]["elapsed_s"] == "2c"
+
+
+def test_the_workers_run_without_dasks_profiler_and_with_slow_housekeeping(tmp_path, monkeypatch):
+    """sweep.QUIET_DASK reaches the nannies, their workers and the scheduler: no statistical
+    profiler on the point's thread, ticks and psutil reads at most once a second.  With
+    SQUIRM_DASK_DEFAULTS=1 Dask's own (10 ms, 20 ms, 100 ms) come back, so the check can fail."""
+    from squirm import sweep
+
+    p = tmp_path / "spec.toml"
+    p.write_text('scene = "rheometer"\nseeds = 1\n[fixed]\ngrid = 20\nradius = 0.08\nsteps = 1\nn = 2\n')
+    _, points = load_spec(p)
+    seen = {}
+
+    def probe(key):
+        def on_start(client):
+            def times(dask_worker):
+                return {k: float(v.callback_time) for k, v in dask_worker.periodic_callbacks.items()}
+            seen[key] = {"worker": next(iter(client.run(times).values())),
+                         "nanny": next(iter(client.run(times, nanny=True).values())),
+                         "scheduler": client.run_on_scheduler(lambda dask_scheduler: times(dask_scheduler))}
+        return on_start
+
+    monkeypatch.setenv("SQUIRM_DASK_DEFAULTS", "1")
+    sweep.run_sweep(points, tmp_path / "defaults", workers=1, on_start=probe("defaults"))
+    monkeypatch.delenv("SQUIRM_DASK_DEFAULTS")
+    sweep.run_sweep(points, tmp_path / "quiet", workers=1, on_start=probe("quiet"))
+    d, q = seen["defaults"], seen["quiet"]
+    assert d["worker"]["profile"] == 10 and d["worker"]["tick"] == 20 and d["nanny"]["memory_monitor"] == 100
+    assert "profile" not in q["worker"] and "profile-cycle" not in q["worker"]
+    for server in ("worker", "nanny", "scheduler"):
+        assert q[server]["tick"] >= 1000 and q[server]["monitor"] >= 1000, (server, q[server])
+    assert q["nanny"]["memory_monitor"] >= 1000
+    assert "stealing" in d["scheduler"] and "stealing" not in q["scheduler"]
+    assert _manifest(tmp_path / "quiet")[0]["status"] == "done"
