@@ -255,10 +255,11 @@ def worker_environ(env: dict[str, str]) -> dict[str, str]:
     return pre
 
 
-# Dask's housekeeping, at its defaults, costs a point a tenth of a core: each worker's event loop
-# samples the point thread's stack every 10 ms (its profiler) and each server ticks every 20 ms,
-# reads psutil every 0.5 s and the nanny every 0.1 s (README "One step of the 30 % rheometer,
-# measured").  A point runs for minutes to hours, so these run a hundred times less often.
+# Dask's housekeeping, at its defaults, took 5-8 % of a core in each worker's event loop and as
+# much in the client's (measured per thread): the worker samples the point thread's stack every
+# 10 ms (its profiler), each server ticks every 20 ms and reads psutil every 0.5 s, and each
+# nanny reads its worker's memory every 0.1 s (README "One step of the 30 % rheometer,
+# measured").  A point runs for minutes to hours, so these run 10-100 times less often.
 QUIET_DASK = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
