@@ -340,7 +340,7 @@ def viscosity_cmd(
     radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
     shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
     workers: Annotated[Optional[int], typer.Option(help="Dask LocalCluster worker processes, one run each at a time, the cores shared out (default: one per core).")] = None,
-    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster.")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (README 'One step of the 30 % rheometer, measured').")] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="Directory for the runs, manifest.csv, viscosity.csv, runs.csv, eta_app/*.csv, campaign.json and the figures; a rerun skips finished runs and continues interrupted ones.")] = Path("outputs/viscosity"),
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan and its wall-time estimate (measuring two steps if no run has recorded any), and stop.")] = False,
     status: Annotated[Optional[Path], typer.Option("--status", help="Print the table of the runs in this directory (HDF5 files, finished or in progress, and a campaign's exported eta_app/*.csv of runs without one) and stop; every other option is ignored.")] = None,
@@ -670,7 +670,7 @@ def animate_cmd(
 @app.command("sweep")
 def sweep_cmd(
     spec: Annotated[Path, typer.Argument(help="TOML sweep spec: scene, seeds, [fixed] options, [sweep] lists or points.")],
-    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786); default: a LocalCluster here.")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786); default: a LocalCluster here. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (README 'One step of the 30 % rheometer, measured').")] = None,
     workers: Annotated[Optional[int], typer.Option(help="LocalCluster worker processes (default: one per core).")] = None,
     out_dir: Annotated[Optional[Path], typer.Option("--out", help="Directory for the runs and manifest.csv (default: outputs/<spec name>).")] = None,
     retry_failed: Annotated[bool, typer.Option("--retry-failed", help="Run the points recorded as failed again.")] = False,

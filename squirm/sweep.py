@@ -306,15 +306,16 @@ def run_sweep(points: list[Point], out: Path, scheduler: str | None = None, work
         n = workers or max(1, os.cpu_count() or 1)
         threads = str(max(1, (os.cpu_count() or 1) // n))
         env = {k: threads for k in ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
-        # Dask's own ERROR logs are shutdown races (a worker's heartbeat to a scheduler closed by
-        # SIGTERM, printed as a traceback): a run's failure reaches the manifest through its future
-        # the nannies keep the configuration they were made with and hand it to their workers
+        # silence_logs: Dask's own ERROR logs are shutdown races (a worker's heartbeat to a
+        # scheduler closed by SIGTERM, printed as a traceback); a run's failure reaches the
+        # manifest through its future.  The nannies keep the configuration they were made with
+        # and hand it to the workers they restart.
         with dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(env), **quiet_dask()}):
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                    silence_logs=50)
             client = Client(cluster)
-    else:
-        client = Client(scheduler)
+    else:  # a cluster of the user's own: its workers have its environment and Dask config, not
+        client = Client(scheduler)  # worker_environ's MALLOC_ARENA_MAX=1 nor QUIET_DASK
     try:
         if on_start:
             on_start(client)
