@@ -6,7 +6,8 @@ fraction and method: eta_eff of the passive and active runs over their steady wi
 (``viscosity.table``), the paper's estimator (the mean over the whole run), the active-passive
 difference with the window started at t = 0, 1, 2, 4, and the step-to-step spread of eta_app.
 Unfinished runs are reported with their t and kept out of the comparison.  Prints JSON and
-writes ``OUT/ablation_<fraction>.png`` (eta_app(t) of both methods, active and passive)::
+writes ``OUT/ablation_<fraction>.png`` (eta_app(t) of both methods, active and passive) for each
+fraction that every method has run::
 
     python benchmarks/method_ablation.py cutfem=docs/visc_paper penalty=docs/visc_paper_penalty docs
 """
@@ -23,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from squirm.viscosity import collect, table  # noqa: E402
 
 STARTS = (0.0, 1.0, 2.0, 4.0)  # window starts [time units] of the sensitivity rows
+COLORS = {"passive": ("C0", "C4"), "active": ("C2", "C8")}  # by kind, then seed parity
 
 
 def _pairs(runs):
@@ -64,12 +66,13 @@ def figure(methods: dict[str, Path], out: Path) -> list[Path]:
 
     runs = {label: collect(Path(d)) for label, d in methods.items()}
     made = []
-    for f in sorted({r.fraction for rs in runs.values() for r in rs}):
+    shared = set.intersection(*({r.fraction for r in rs} for rs in runs.values()))  # a figure compares methods
+    for f in sorted(shared):
         fig, axes = plt.subplots(1, len(runs), figsize=(5 * len(runs), 3.2), sharey=True, squeeze=False)
         for ax, (label, rs) in zip(axes[0], runs.items()):
             for r in sorted((r for r in rs if r.fraction == f and r.beta == 0.0), key=lambda r: (r.kind, r.seed)):
                 t = np.arange(len(r.eta_app)) * r.dt
-                ax.plot(t, r.eta_app, lw=0.8, color="C0" if r.kind == "passive" else "C2",
+                ax.plot(t, r.eta_app, lw=0.8, color=COLORS[r.kind][r.seed % 2],
                         label=f"{r.kind}, seed {r.seed}" + ("" if r.finished else f" (to t = {t[-1]:.2g})"))
             ax.set_title(f"{label}: area fraction {f:.3f}", fontsize=9)
             ax.set_xlabel("t")
