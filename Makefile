@@ -20,6 +20,7 @@ run: $(STAMP)
 	$(BIN)/squirm plot outputs/single.h5 --out outputs
 
 test: $(STAMP)
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

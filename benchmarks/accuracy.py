@@ -2,7 +2,7 @@
 
 Cases (alpha = 1, unit box):
 
-* ``single``: one squirmer at the centre, biperiodic; exact speed from DESIGN §2;
+* ``single``: one squirmer at the centre, biperiodic; exact speed from docs/physics.md#exact-values;
 * ``pair``: two squirmers at ``(0.5, 0.5 -/+ D R/2)``, theta = 0, biperiodic; the
   upper one's angular velocity for ``D = 2.5, 3``;
 * ``pairM``: the same pair at a gap equal to the contact margin (``--margin``, default the
@@ -28,10 +28,10 @@ import time
 import numpy as np
 
 from squirm import __version__
-from squirm.convergence import richardson
 from squirm.geometry import Box, Particles
 from squirm.scenes import PAPER_MARGIN, Common, build_method
 from squirm.squirmer import reference_speed
+from squirm.studies.convergence import richardson
 
 CHANNEL = Box(1.0, 1.0, (True, False))
 SHEAR = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
@@ -91,7 +91,7 @@ def main():
                    "solve_s": [table[g][name]["solve_s"] for g in grids]}
             if name == "single_speed" and exact is not None:
                 row["reference"] = exact
-                row["reference_kind"] = "exact (DESIGN §2)"
+                row["reference_kind"] = "exact (docs/physics.md#exact-values)"
             elif name == "single_transverse":
                 row["reference"] = 0.0
                 row["reference_kind"] = "symmetry"

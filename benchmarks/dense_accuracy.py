@@ -31,57 +31,8 @@ import time
 import numpy as np
 
 from squirm import __version__
-from squirm.contact import Contacts
-from squirm.fem.cutfem import CutFEMMethod
-from squirm.fem.fluid import FluidOperator
-from squirm.fem.mesh import structured_mesh
-from squirm.geometry import Box, Particles
-from squirm.placement import random_placement
-from squirm.stepper import Simulation, min_gap
-
-BOX = Box()
-
-
-DEFAULT = (*CutFEMMethod.DEFAULTS["p2"], CutFEMMethod.LOCAL.get("p2", 0.0))
-
-
-def method(grid: int, gamma=DEFAULT) -> CutFEMMethod:
-    """P2 cut-FEM with ``gamma = (gamma_N, gamma_u, gamma_p, gamma_local)``; ``gamma_local = 0``:
-    the constant ``gamma_N`` on every cut element."""
-    gn, gu, gp, gl = (*gamma, 0.0)[:4] if len(gamma) == 3 else gamma
-    F = FluidOperator(structured_mesh(BOX, grid), element="p2")
-    return CutFEMMethod(F, gamma_n=gn, gamma_u=gu, gamma_p=gp, gamma_local=gl)
-
-
-def random_config(seed: int, n: int, R: float, margin: float) -> Particles:
-    rng = np.random.default_rng(seed)
-    x = random_placement(BOX, n, R, margin, rng)
-    return Particles(x, rng.uniform(0, 2 * np.pi, n), 1.0, R)
-
-
-def stepped_configs(P0: Particles, m: CutFEMMethod, steps: int, margin: float) -> list[Particles]:
-    """Configurations 0..steps of a run with contacts, moving 0.1 cell per step."""
-    dt = 0.1 * m.fluid.smesh.dx / 0.5
-    sim = Simulation(BOX, P0.copy(), m, dt, project=Contacts(margin))
-    out = [P0.copy()]
-    for _ in range(steps):
-        sim.step()
-        out.append(sim.particles.copy())
-    return out
-
-
-def nearest_gaps(P: Particles) -> np.ndarray:
-    d = BOX.minimum_image(P.x[None, :, :] - P.x[:, None, :])
-    g = np.hypot(d[..., 0], d[..., 1]) - 2 * P.R
-    np.fill_diagonal(g, np.inf)
-    return g.min(axis=1)
-
-
-def errors(s, ref) -> dict:
-    dv = np.linalg.norm(s.v - ref.v, axis=1) / np.linalg.norm(ref.v, axis=1).mean()
-    dw = np.abs(s.omega - ref.omega) / np.abs(ref.omega).mean()
-    return {"max_dv": float(dv.max()), "worst_v": int(dv.argmax()), "max_dw": float(dw.max()),
-            "worst_w": int(dw.argmax())}
+from squirm.stepper import min_gap
+from squirm.studies.accuracy import BOX, DEFAULT, errors, method, nearest_gaps, random_config, stepped_configs
 
 
 def main():

@@ -184,9 +184,8 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
 
     from squirm.contact import Contacts
     from squirm.rheology import eta_app
-    from squirm.scenes import Common, build_method, rheometer, suspension
-
     from squirm.runner import keep_freed_memory
+    from squirm.scenes import Common, build_method, rheometer, suspension
 
     keep_freed_memory()  # as a run does (runner.run_scene); SQUIRM_GLIBC_DEFAULTS=1 measures without
     c = Common(grid=grid, radius=R, solver=solver, seed=seed)
@@ -374,7 +373,7 @@ def main():
     ap.add_argument("--row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--accuracy-per-second", action="store_true",
-                    help="the accuracy-per-second issue's table (README 'Accuracy per second')")
+                    help="the accuracy-per-second issue's table (docs/accuracy.md#choosing-the-grid---grid-auto)")
     a = ap.parse_args()
     if a.scene_row:
         sc, g, solver, rep = a.scene_row.split(",")

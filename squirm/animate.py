@@ -7,8 +7,8 @@ system ffmpeg needed); gif by Pillow.  Both through matplotlib's writers.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 

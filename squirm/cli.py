@@ -6,8 +6,6 @@ import contextlib
 import contextvars
 import functools
 import inspect
-import math
-import os
 import signal
 import sys
 import warnings
@@ -15,11 +13,22 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.console import Console
-from rich.table import Table
 
-from . import __version__
-from .scenes import SCENE_DEFAULTS, Common, InputError, output_path, pair, parse_pair, rheometer, single, suspension, wall
+from . import __version__, report
+from .errors import DamagedFileError, DivergenceError, PlacementError, input_file
+from .report import err, out
+from .scenes import (
+    SCENE_DEFAULTS,
+    Common,
+    InputError,
+    output_path,
+    pair,
+    parse_pair,
+    rheometer,
+    single,
+    suspension,
+    wall,
+)
 
 try:  # typer >= 0.2x vendors click
     from typer._click import exceptions as _cx
@@ -30,17 +39,9 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   rich_markup_mode=None, help="Fictitious-domain FEM simulator of 2D Stokesian squirmers.")
 run_app = typer.Typer(rich_markup_mode=None)
 app.add_typer(run_app, name="run")
-err = Console(stderr=True)
-out = Console()
 
-
-def _print_wide(table: Table) -> None:
-    """A results table at 160 columns at least, so that run names and numbers are not cut when
-    the output is a file or a narrow terminal."""
-    Console(width=max(out.width, 160)).print(table)
-
-# -- options every scene shares (one place: DESIGN §6) ---------------------------
-Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (README 'Accuracy per second'). Paper: 350.")]
+# -- options every scene shares (one place: docs/usage.md) ---------------------------
+Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (docs/accuracy.md#choosing-the-grid---grid-auto). Paper: 350.")]
 Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol, rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin), in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|.")]
 Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
 Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
@@ -58,7 +59,7 @@ Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bar and no sum
 MeshOpt = Annotated[str, typer.Option("--mesh", help="Mesh pattern: diagonal (one diagonal per square, the paper's) or crisscross (four triangles per square).")]
 CutRule = Annotated[str, typer.Option("--cut-rule", help="Integration of cut elements: subcell (linear level set on sub-triangles) or indicator (disk indicator at the quadrature points).")]
 Subcells = Annotated[int, typer.Option(help="Sub-triangles per edge of a cut element for --cut-rule subcell.")]
-Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (pardiso if MKL loads, else superlu), pardiso (cutfem: METIS on the step's vertex graph, no matching, one substitution), pardiso-mixed (the same with a single-precision factor refined in double to a predicted 1e-10: half the factor's memory, not faster at the 30 % rheometer), pardiso-grid (cutfem: squirm's grid-line nested-dissection order), pardiso-metis (PARDISO's METIS order and weighted matching every step: the reference), superlu (SciPy).")]
+Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (pardiso if MKL loads, else superlu), pardiso, pardiso-mixed (single-precision factor, refined), pardiso-grid, pardiso-metis (the reference), superlu (SciPy); docs/performance.md#what-to-set.")]
 SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity and pressure every N steps (0: never).")]
 
 
@@ -136,22 +137,13 @@ def scene_command(name: str, exclusive: tuple = (), **defaults):
     return deco
 
 
-def _print_summary(rows, title):
-    t = Table(title=title, show_header=False)
-    t.add_column("quantity")
-    t.add_column("value")
-    for k, v in rows:
-        t.add_row(k, v)
-    out.print(t)
-
-
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 EXIT_DIVERGED = 3
 
 
-def _finish(scene, res, path, quiet, summary):
+def _finish(scene, res, path, quiet):
     if not quiet and res.steps:
-        _print_summary(summary(scene, res), f"squirm run {scene.name} -> {path}")
+        report.print_summary(report.summary(scene, res), f"squirm run {scene.name} -> {path}")
     if res.interrupted:
         err.print(f"interrupted by {signal.Signals(res.signal).name} after step {res.final_step - 1}; {path} holds "
                   f"every step up to it. Continue with: squirm run --resume {path}", markup=False, soft_wrap=True)
@@ -164,9 +156,8 @@ def _diverged(e, path):
     raise typer.Exit(EXIT_DIVERGED)
 
 
-def _execute(scene, out_path, overwrite, quiet, summary):
+def _execute(scene, out_path, overwrite, quiet):
     from .runner import run_scene
-    from .stepper import DivergenceError
 
     path = output_path(out_path, overwrite)
     if _CHECK_ONLY.get():
@@ -178,11 +169,7 @@ def _execute(scene, out_path, overwrite, quiet, summary):
         res = run_scene(scene, path, quiet=quiet, console=err)
     except DivergenceError as e:
         _diverged(e, path)
-    _finish(scene, res, path, quiet, summary)
-
-
-SUMMARIES = {"single": "single_summary", "pair": "interaction_summary", "wall": "interaction_summary",
-             "suspension": "suspension_summary", "rheometer": "rheometer_summary"}
+    _finish(scene, res, path, quiet)
 
 
 @run_app.callback(invoke_without_command=True)
@@ -202,11 +189,8 @@ def run_group(
         out.print(ctx.get_help(), markup=False, highlight=False)
         return
     from . import runner
-    from .io import DamagedFileError
-    from .stepper import DivergenceError
 
-    if not resume.is_file():
-        raise InputError("--resume", f"{resume} does not exist")
+    input_file(resume, "--resume")
     if t_end is not None and steps is not None:
         raise InputError("--steps", "give --t-end or --steps, not both")
     try:
@@ -215,7 +199,7 @@ def run_group(
         raise InputError("--resume", str(e)) from None
     except DivergenceError as e:
         _diverged(e, resume)
-    _finish(scene, res, resume, quiet, getattr(runner, SUMMARIES[scene.name]))
+    _finish(scene, res, resume, quiet)
 
 
 @scene_command("single")
@@ -227,10 +211,8 @@ def run_single(
     boundary: Annotated[str, typer.Option(help="periodic (biperiodic box) or walls (closed box, no-slip).")] = "periodic",
 ):
     """One squirmer in the unit box (paper §6.2, Fig. 2)."""
-    from .runner import single_summary
-
     pos = parse_pair(position, "--position") if position else None
-    _execute(single(common, pos, theta, boundary), out_path, overwrite, quiet, single_summary)
+    _execute(single(common, pos, theta, boundary), out_path, overwrite, quiet)
 
 
 @scene_command("pair")
@@ -240,9 +222,7 @@ def run_pair(
     distance: Annotated[float, typer.Option(help="Centre-to-centre distance D [radii]; squirmers at (0.5, 0.5 -/+ D R/2), theta = 0.")] = 3.0,
 ):
     """Two squirmers side by side in the biperiodic unit box (paper §6.2, Fig. 4)."""
-    from .runner import interaction_summary
-
-    _execute(pair(common, distance), out_path, overwrite, quiet, interaction_summary)
+    _execute(pair(common, distance), out_path, overwrite, quiet)
 
 
 @scene_command("wall")
@@ -253,9 +233,7 @@ def run_wall(
     theta: Annotated[float, typer.Option(help="Orientation theta [radians]; 0 swims parallel to the wall.")] = 0.0,
 ):
     """One squirmer near a no-slip wall; walls at y = 0 and y = 1, periodic in x (paper §6.2, Fig. 3)."""
-    from .runner import interaction_summary
-
-    _execute(wall(common, distance, theta), out_path, overwrite, quiet, interaction_summary)
+    _execute(wall(common, distance, theta), out_path, overwrite, quiet)
 
 
 @scene_command("suspension", **SCENE_DEFAULTS["suspension"])
@@ -272,9 +250,7 @@ def run_suspension(
     The paper's §6.3 gives no radius, but 100 squirmers at 12 % and 300 at 36 % fix it:
     R = sqrt(0.36 / (300 pi)) = 0.0195 (the rheometer's R = 0.015 of §7 would give 7 % and 21 %).
     """
-    from .runner import suspension_summary
-
-    _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet, suspension_summary)
+    _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet)
 
 
 @scene_command("rheometer", exclusive=(("phi", "alpha"),), **SCENE_DEFAULTS["rheometer"])
@@ -290,40 +266,8 @@ def run_rheometer(
     phi: Annotated[Optional[float], typer.Option("--phi", help="Shear parameter Phi = 2 gamma_dot R / alpha (paper eq. 24); sets alpha.")] = None,
 ):
     """The 2D rheometer (paper §6.4): eta_app(t) from the wall reactions, eta_eff at the end."""
-    from .runner import rheometer_summary
-
     scene = rheometer(common, n, fraction, init, passive, wall_speed, shear_rate, phi)
-    _execute(scene, out_path, overwrite, quiet, rheometer_summary)
-
-
-PAPER_COUNTS = "150,300,450"  # paper §6.4: the rheometer's suspensions
-
-
-def campaign_fractions(n: str | None, fractions: str | None, radius: float) -> list[float]:
-    """The area fractions of ``squirm viscosity``: ``--fractions`` as given, else the disk
-    counts ``--n`` (the paper's 150, 300, 450 by default) as the fractions they fill in the
-    unit box, ``k pi R^2`` (the placement rounds back to exactly ``k`` disks)."""
-    if n is not None and fractions is not None:
-        raise InputError("--n", "give --n or --fractions, not both")
-    if fractions is not None:
-        fr = _floats(fractions, "--fractions")
-        bad = [f for f in fr if not 0 < f <= 0.5]
-        if bad:
-            raise InputError("--fractions", f"each must be in (0, 0.5] (got {bad[0]:g})")
-        return fr
-    if not (math.isfinite(radius) and radius > 0):
-        raise InputError("--radius", f"must be > 0 (got {radius:g})")
-    try:
-        counts = [int(x) for x in (n or PAPER_COUNTS).split(",") if x.strip()]
-    except ValueError:
-        raise InputError("--n", f"expected whole numbers separated by commas (got {n!r})") from None
-    if not counts or min(counts) < 1 or len(set(counts)) != len(counts):
-        raise InputError("--n", f"expected distinct whole numbers >= 1 (got {n!r})")
-    fr = [k * math.pi * radius**2 for k in counts]
-    for k, f in zip(counts, fr):
-        if f > 0.5:
-            raise InputError("--n", f"{k} disks of R = {radius:g} fill {f:.3g} of the box, more than 0.5")
-    return fr
+    _execute(scene, out_path, overwrite, quiet)
 
 
 @app.command("viscosity")
@@ -334,111 +278,43 @@ def viscosity_cmd(
     seeds: Annotated[str, typer.Option(help="Seeds, comma separated: each gives an independent initial configuration, run active and passive.")] = "0",
     beta: Annotated[str, typer.Option("--beta", help="Second squirming mode of the active runs, comma separated (a sweep axis; one passive run serves them all): > 0 pullers, < 0 pushers, 0 neutral (the paper's), each in [-10, 10].")] = "0",
     t_end: Annotated[float, typer.Option("--t-end", help="Final time of each run [time units].")] = 8.0,
-    dt: Annotated[float, typer.Option(help="Time step [time units]; with the default ab2, 0.01 is as accurate in the trajectories as the paper's Euler at 0.005 and its eta_eff bias is not resolved (README 'The time step of the campaign'). Paper: 0.005, euler.")] = 0.01,
+    dt: Annotated[float, typer.Option(help="Time step [time units]; with the default ab2, 0.01 is as accurate in the trajectories as Euler at 0.005 (docs/campaigns.md#the-time-step-of-a-campaign). The paper: Euler (eq. 21), no time step stated.")] = 0.01,
     integrator: IntegratorOpt = "ab2",
     grid: Grid = "auto", tol: Tol = 0.01, margin: MarginOpt = Common.margin,
     radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
     shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
     workers: Annotated[Optional[int], typer.Option(help="Dask LocalCluster worker processes, one run each at a time, the cores shared out (default: one per core).")] = None,
-    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (README 'One step of the 30 % rheometer, measured').")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (docs/performance.md#what-to-set).")] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="Directory for the runs, manifest.csv, viscosity.csv, runs.csv, eta_app/*.csv, campaign.json and the figures; a rerun skips finished runs and continues interrupted ones.")] = Path("outputs/viscosity"),
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Print the plan and its wall-time estimate (measuring two steps if no run has recorded any), and stop.")] = False,
     status: Annotated[Optional[Path], typer.Option("--status", help="Print the table of the runs in this directory (HDF5 files, finished or in progress, and a campaign's exported eta_app/*.csv of runs without one) and stop; every other option is ignored.")] = None,
 ):
     """Effective viscosity of active against passive suspensions (paper §6.4, Figs. 9-12), as a campaign."""
-    from . import viscosity as V
+    from .studies import campaign
+    from .studies.provenance import provenance
 
     if status is not None:
-        return _viscosity_status(status)
-    fr = campaign_fractions(n, fractions, radius)
+        return report.viscosity_status(status, campaign.status(status))
+    c = campaign.prepare(phi=phi, n=n, fractions=fractions, seeds=seeds, beta=beta, shear_rate=shear_rate,
+                         workers=workers, scheduler=scheduler, out=out_dir, grid=grid, tol=tol, margin=margin,
+                         radius=radius, method=method, element=element, dt=dt, t_end=t_end, integrator=integrator)
     try:
-        sd = [int(x) for x in seeds.split(",") if x.strip()]
-    except ValueError:
-        raise InputError("--seeds", f"expected whole numbers separated by commas (got {seeds!r})") from None
-    if not sd or min(sd) < 0 or len(set(sd)) != len(sd):
-        raise InputError("--seeds", f"expected distinct whole numbers >= 0 (got {seeds!r})")
-    try:
-        betas = [float(x) for x in beta.split(",") if x.strip()]
-    except ValueError:
-        raise InputError("--beta", f"expected numbers separated by commas (got {beta!r})") from None
-    if not betas or len(set(betas)) != len(betas):
-        raise InputError("--beta", f"expected distinct numbers separated by commas (got {beta!r})")
-    if not phi > 0:
-        raise InputError("--phi", f"must be > 0 (got {phi:g})")
-    if shear_rate == 0:
-        raise InputError("--shear-rate", "must not be 0 (nothing to measure)")
-    if workers is not None and workers < 1:
-        raise InputError("--workers", f"must be >= 1 (got {workers})")
-    c = Common(grid=grid, tol=tol, margin=margin, radius=radius, method=method, element=element, dt=dt, t_end=t_end,
-               integrator=integrator)
-    from dataclasses import asdict
-
-    from .scenes import check_common
-
-    given = c.grid
-    for b in betas:
-        c.beta = b
-        check_common(c, scene="rheometer")
-        c.grid = given  # each run resolves (and records) its own choice
-    c.beta = 0.0
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError("--out", f"{out_dir} is not a directory")
-    pts = V.points(asdict(c), fr, phi, shear_rate, sd, betas)
-    n_workers = workers or max(1, os.cpu_count() or 1)
-    plans = V.plan(pts, out_dir)
-    setup = 0.0
-    how = "recorded step times"
-    if V.eta_seconds(plans, n_workers) is None:
-        todo = [r for r in plans if r.remaining and r.step_s is None]
-        densest = max(todo, key=lambda r: r.point.options["fraction"])
-        err.print(f"timing two steps of {densest.point.id} for the estimate ...", markup=False)
-        try:
-            s, setup = V.probe(densest.point, n_workers)
-        except RuntimeError as e:
-            err.print(f"squirm: error: {e}", markup=False, soft_wrap=True)
-            raise typer.Exit(1)
-        for r in todo:
-            r.step_s, r.source = s, f"measured on {densest.point.id}"
-        how = f"a measured step of the densest run to start, {setup:.0f} s setup per run"
-    for line in V.plan_lines(plans, n_workers, V.eta_seconds(plans, n_workers, setup), how):
+        plans, est, how = campaign.estimate(c, note=lambda s: err.print(s, markup=False))
+    except RuntimeError as e:
+        err.print(f"squirm: error: {e}", markup=False, soft_wrap=True)
+        raise typer.Exit(1)
+    for line in campaign.plan_lines(plans, c.workers, est, how):
         out.print(line, markup=False, highlight=False, soft_wrap=True)
     if dry_run:
         return
-    prov = V.provenance(_ARGV.get())  # of the code that runs, before any run starts
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    import time
-
-    est = V.eta_seconds(plans, n_workers, setup)
-    plans = [r for r in plans if r.state != "exported"]  # finished elsewhere, kept as CSV: not run again
-    done0 = sum(r.done for r in plans)
-    failed = []
-    if plans:
-        with Progress(TextColumn("[bold]campaign"), BarColumn(), MofNCompleteColumn(), TextColumn("steps"),
-                      TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=err) as bar:
-            task = bar.add_task("campaign", total=sum(r.planned for r in plans), completed=done0, info="")
-            t0 = time.perf_counter()
-
-            def progress(done, total, n):  # the rate of this session once steps come in, the plan's before
-                elapsed = time.perf_counter() - t0
-                left = elapsed * (total - done) / (done - done0) if done > done0 else \
-                    (None if est is None else max(0.0, est - elapsed))
-                bar.update(task, completed=done, info=f"runs done {n['done']}, queued or running {n['running']}, failed "
-                                                       f"{n['failed']}; about {V.hms(left)} left")
-
-            def finished(n):
-                bar.console.print(f"runs: done {n['done']}, queued or running {n['running']}, failed {n['failed']}", markup=False)
-
-            with _ensemble_interrupts(out_dir, "squirm viscosity"):
-                m = V.run_campaign([r.point for r in plans], out_dir, n_workers, scheduler, progress, finished, prov=prov)
-        failed = [r for r in m.rows.values() if r["status"] != "done"]
-    runs = V.collect(out_dir)  # every run of the directory: a campaign may be run in pieces (--n, --seeds)
-    rows = V.write_results(out_dir, runs, prov)
-    V.figures(runs, out_dir, {r.id: out_dir / f"{r.id}.h5" for r in runs})
-    _viscosity_table(rows, f"squirm viscosity --phi {phi:g} -> {out_dir}")
+    prov = provenance(_ARGV.get())  # of the code that runs, before any run starts
+    with _ensemble_interrupts(out_dir, "squirm viscosity"):
+        failed = campaign.execute(c, plans, prov, bar=lambda total, done0: report.campaign_bar(total, done0, est))
+    report.viscosity_table(campaign.results(out_dir, prov), f"squirm viscosity --phi {phi:g} -> {out_dir}")
     if failed:
+        n_run = sum(r.state != "exported" for r in plans)
         err.print(f"squirm: error: run {failed[0]['id']} failed: {failed[0].get('error', '')} "
-                  f"({len(failed)} of {len(plans)} not done; rerun to continue)", markup=False, soft_wrap=True)
+                  f"({len(failed)} of {n_run} not done; rerun to continue)", markup=False, soft_wrap=True)
         raise typer.Exit(1)
 
 
@@ -461,68 +337,6 @@ def _ensemble_interrupts(out_dir: Path, command: str):
         signal.signal(signal.SIGTERM, old)
 
 
-def _viscosity_table(rows: list[dict], title: str) -> None:
-    """One line per fraction and group (passive, active, active_b<beta>): eta_eff over the seeds,
-    from how many runs and steps, its difference to the passive runs, the seeds a 5 % bar needs."""
-    t = Table(title=title)
-    for col in ("fraction", "N", "runs", "eta_eff", "vs passive", "seed by seed", "from", "seeds for 5 %",
-                "whole-run mean (paper)"):
-        t.add_column(col)
-    for r in rows:
-        groups = [k[:-4] for k in r if k.endswith("_eta")]
-        for lab in groups:
-            frac, n = r[f"{lab}_area_fraction"], r[f"{lab}_n"]
-            rel = (f"{100 * r[f'{lab}_vs_passive']:+.1f} % +/- {100 * r[f'{lab}_vs_passive_err']:.2g} %"
-                   if f"{lab}_vs_passive" in r else "")
-            seeds = r.get(f"{lab}_vs_passive_seeds", "")
-            by_seed = ", ".join(f"{100 * float(x):+.1f} %" for x in seeds.split())
-            if by_seed and math.isfinite(r[f"{lab}_vs_passive_seed_err"]):
-                by_seed += f" (scatter +/- {100 * r[f'{lab}_vs_passive_seed_err']:.2g} %)"
-            t.add_row(f"{frac:.3f}", str(n), lab, f"{r[f'{lab}_eta']:.4f} +/- {r[f'{lab}_err']:.2g}", rel, by_seed,
-                      f"{r[f'{lab}_runs']} run{'s' if r[f'{lab}_runs'] != 1 else ''}, {r[f'{lab}_samples']} of "
-                      f"{r[f'{lab}_steps']} steps",
-                      str(r[f"{lab}_seeds_for_5pct"]), f"{r[f'{lab}_eta_whole']:.4f}")
-    _print_wide(t)
-
-
-def _viscosity_status(directory: Path) -> None:
-    """``squirm viscosity --status DIR``: every run so far, then the table of the finished ones."""
-    from . import viscosity as V
-
-    if not directory.is_dir():
-        raise InputError("--status", f"{directory} is not a directory")
-    runs = V.collect(directory)
-    if not runs:
-        raise InputError("--status", f"{directory} holds no rheometer runs (rheometer_*.h5 or eta_app/*.csv)")
-    t = Table(title=f"squirm viscosity --status {directory}")
-    for col in ("run", "N", "steps", "t", "eta_eff (steady window so far)", "window", "tau_int", "second half",
-                "whole run (paper)"):
-        t.add_column(col)
-    for r in V.status_rows(runs):
-        t.add_row(r["id"], str(r["n"]), f"{r['steps']} of {r['planned']}" + ("" if r["steps"] >= r["planned"] else " *"),
-                  f"{r['t']:.3g}", f"{r['eta']:.4f} +/- {r['err']:.2g}", f"from step {r['start']} ({r['samples']} samples)" + (" drifting?" if r["drifting"] else ""),
-                  f"{r['tau_int']:.1f}", f"{r['eta_late']:.4f}", f"{r['eta_whole']:.4f}")
-    _print_wide(t)
-    rows = V.table(runs)
-    if rows:
-        _viscosity_table(rows, "finished runs")
-    unfinished = [r for r in runs if not r.finished]
-    if unfinished:
-        out.print(f"* {len(unfinished)} run(s) not finished (running or stopped), kept out of the table: "
-                  + ", ".join(f"{r.id} at t = {r.steps * r.dt:.3g}" for r in unfinished), markup=False, soft_wrap=True)
-
-
-def _floats(text: str, option: str) -> list[float]:
-    """Comma-separated finite positive numbers, or a one-line error naming ``option``."""
-    try:
-        vals = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise InputError(option, f"expected numbers separated by commas (got {text!r})") from None
-    if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
-        raise InputError(option, f"expected finite positive numbers separated by commas (got {text!r})")
-    return vals
-
-
 @app.command("convergence")
 def convergence_cmd(
     case: Annotated[str, typer.Option(help="single (exact speed), pair, wall (Richardson), shear-disk (omega = -gamma_dot/2).")] = "single",
@@ -536,68 +350,13 @@ def convergence_cmd(
     out_dir: Annotated[Path, typer.Option("--out", help="Directory for convergence.csv and the error-against-time figure.")] = Path("outputs/convergence"),
 ):
     """Error against run time: the table, CSV and figure a user reads to pick --grid, --eps and --dt."""
-    from rich.progress import Progress
+    from .studies import convergence as cv
 
-    from . import convergence as cv
-    from .scenes import METHODS, check_common
-    from .stepper import INTEGRATORS
-
-    if case not in cv.CASES:
-        raise InputError("--case", f"must be one of {', '.join(cv.CASES)} (got {case!r})")
-    ms = [m.strip() for m in methods.split(",") if m.strip()]
-    bad = [m for m in ms if m not in METHODS]
-    if bad or not ms:
-        raise InputError("--methods", f"each must be one of {', '.join(METHODS)} (got {methods!r})")
-    gs = [int(g) for g in _floats(grids, "--grids")]
-    es = _floats(eps, "--eps")
-    with warnings.catch_warnings():  # coarse grids are the point of a convergence study
-        warnings.simplefilter("ignore")
-        for g in gs:
-            check_common(Common(grid=g, radius=radius))
-    for e in es:
-        check_common(Common(grid=100, eps=e), particles=False)  # only eps is checked
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError("--out", f"{out_dir} is not a directory")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    rows = []
-    if dts is not None:
-        ds = _floats(dts, "--dts")
-        ints = [i.strip() for i in integrators.split(",") if i.strip()]
-        if not ints or any(i not in INTEGRATORS for i in ints):
-            raise InputError("--integrators", f"each must be one of {', '.join(INTEGRATORS)} (got {integrators!r})")
-        if case != "pair":
-            raise InputError("--dts", "the time study runs the pair trajectory: use --case pair")
-        if not t_end > 0 or any(t_end / d < 2 for d in ds):
-            raise InputError("--t-end", f"must hold at least 2 steps of every --dts (got {t_end:g})")
-        jobs = [(i, d) for i in ints for d in ds] + [("rk2", min(ds) / 4)]  # the reference
-        with Progress(console=err) as pr:
-            task = pr.add_task("pair trajectories", total=len(jobs))
-            for i, d in jobs:
-                rows.append(cv.time_point(i, d, t_end, gs[0], radius, ms[0]))
-                pr.advance(task)
-        cv.add_time_errors(rows)
-        cols = ("integrator", "dt", "steps", "error", "order", "time_per_step_s")
-        title = f"pair trajectory to t = {t_end:g}, {ms[0]}, grid {gs[0]}, R = {radius:g} (reference: rk2 at dt = {min(ds) / 4:g})"
-    else:
-        jobs = list(cv.settings(ms, gs, es))
-        with Progress(console=err) as pr:
-            task = pr.add_task(f"{case}: solves", total=len(jobs))
-            for m, g, e in jobs:
-                rows.append(cv.space_point(case, m, g, e, radius))
-                pr.advance(task)
-        cv.add_errors(case, rows, radius)
-        cols = ("method", "element", "eps", "grid", "R_over_dx", "value", "reference", "rel_error", "order",
-                "time_per_step_s") + (("exterior_L2",) if case == "single" else ())
-        title = f"{case}: {cv.CASES[case].label}, R = {radius:g} (reference: {rows[-1]['reference_kind']})"
-    csv_path = cv.write_csv(rows, out_dir / "convergence.csv")
-    fig = cv.figure(rows, out_dir / "convergence.png", title, time_study=dts is not None)
-    t = Table(title=title)
-    for c in cols:
-        t.add_column(c)
-    for r in rows:
-        t.add_row(*(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols))
-    _print_wide(t)
-    out.print(f"{csv_path}\n{fig}", markup=False)
+    study = cv.check_study(case, methods, grids, eps, radius, dts, integrators, t_end, out_dir)
+    with report.counter(study.label, len(study.jobs)) as advance:
+        res = cv.run_study(study, advance)
+    report.rows_table(res.rows, res.columns, res.title)
+    out.print(f"{res.csv}\n{res.figure}", markup=False)
 
 
 @app.command("plot")
@@ -611,13 +370,11 @@ def plot_cmd(
     """Draw figures of a run (PNG by default)."""
     from .plot import KINDS, plot_file
 
-    if not file.exists():
-        raise InputError("FILE", f"{file} does not exist")
+    input_file(file, "FILE")
     if kind not in KINDS:
         raise InputError("--kind", f"must be one of {', '.join(KINDS)} (got {kind!r})")
     if fmt not in ("png", "pdf"):
         raise InputError("--format", f"must be png or pdf (got {fmt!r})")
-    from .io import DamagedFileError
 
     try:
         made = plot_file(file, kind, out_dir, step, fmt)
@@ -638,13 +395,9 @@ def animate_cmd(
     overwrite: Overwrite = False,
 ):
     """A movie of the particles at every configuration (with the field where it was saved)."""
-    from rich.progress import Progress
-
     from .animate import FORMATS, animate
-    from .io import DamagedFileError
 
-    if not file.is_file():
-        raise InputError("FILE", f"{file} does not exist")
+    input_file(file, "FILE")
     if out_path.suffix not in FORMATS:
         raise InputError("--out", f"must end in {' or '.join(FORMATS)} (got {out_path.name!r})")
     if not 1 <= fps <= 120:
@@ -658,10 +411,9 @@ def animate_cmd(
         d = read(file)  # before the progress bar: a bad file is one line
     except DamagedFileError as e:
         raise InputError("FILE", str(e)) from None
-    with Progress(console=err) as pr:
-        task = pr.add_task("frames", total=None)
+    with report.counter("frames", None) as advance:
         try:
-            n = animate(file, out_path, fps, every, lambda i, total: pr.update(task, completed=i + 1, total=total), d)
+            n = animate(file, out_path, fps, every, lambda i, total: advance(i + 1, total), d)
         except ValueError as e:
             raise InputError("FILE", str(e)) from None
     out.print(f"{out_path} ({n} frames)", markup=False)
@@ -670,15 +422,13 @@ def animate_cmd(
 @app.command("sweep")
 def sweep_cmd(
     spec: Annotated[Path, typer.Argument(help="TOML sweep spec: scene, seeds, [fixed] options, [sweep] lists or points.")],
-    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786); default: a LocalCluster here. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (README 'One step of the 30 % rheometer, measured').")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786); default: a LocalCluster here. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (docs/performance.md#what-to-set).")] = None,
     workers: Annotated[Optional[int], typer.Option(help="LocalCluster worker processes (default: one per core).")] = None,
     out_dir: Annotated[Optional[Path], typer.Option("--out", help="Directory for the runs and manifest.csv (default: outputs/<spec name>).")] = None,
     retry_failed: Annotated[bool, typer.Option("--retry-failed", help="Run the points recorded as failed again.")] = False,
 ):
     """Run every point of a sweep on Dask; a rerun skips what is done and resumes what is not."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from .sweep import load_spec, run_sweep
+    from .studies.sweep import load_spec, run_sweep
 
     _, points = load_spec(spec)
     _check_points(spec, points)
@@ -687,25 +437,11 @@ def sweep_cmd(
     out_dir = out_dir or Path("outputs") / spec.stem
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError("--out", f"{out_dir} is not a directory")
-    with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[info]}"),
-                  TimeElapsedColumn(), console=err) as pr:
-        task = pr.add_task("points", total=len(points), info="")
-
-        def progress(c):
-            pr.update(task, completed=c["done"] + c["failed"],
-                      info=f"done {c['done']}  running {c['running']}  failed {c['failed']}")
-
-        with _ensemble_interrupts(out_dir, "squirm sweep"):
-            m = run_sweep(points, out_dir, scheduler, workers, retry_failed, progress)
+    with report.sweep_bar(len(points)) as progress, _ensemble_interrupts(out_dir, "squirm sweep"):
+        m = run_sweep(points, out_dir, scheduler, workers, retry_failed, progress)
     rows = list(m.rows.values())
+    report.sweep_table(rows, f"squirm sweep {spec} -> {m.path}")
     failed = [r for r in rows if r["status"] == "failed"]
-    t = Table(title=f"squirm sweep {spec} -> {m.path}")
-    for col in ("id", "status", "complete_steps", "eta_eff", "wall_s", "error"):
-        t.add_column(col)
-    for r in rows:
-        t.add_row(*(f"{r.get(c):.5g}" if isinstance(r.get(c), float) else str(r.get(c, "")) for c in
-                    ("id", "status", "complete_steps", "eta_eff", "wall_s", "error")))
-    _print_wide(t)
     if failed:
         err.print(f"{len(failed)} of {len(rows)} points failed (see {m.path}); rerun with --retry-failed", markup=False)
         raise typer.Exit(1)
@@ -729,16 +465,13 @@ def _check_points(spec: Path, points) -> None:
 @app.command("info")
 def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")]):
     """Parameters, number of steps, time span, min gap, contacts and eta_eff of a run file."""
-    from .info import info_rows
-    from .io import DamagedFileError, read
+    from .io import read
 
-    if not file.is_file():
-        raise InputError("FILE", f"{file} does not exist")
     try:
-        d = read(file)
+        d = read(input_file(file, "FILE"))
     except DamagedFileError as e:
         raise InputError("FILE", str(e)) from None
-    _print_summary([(k, v.replace("FILE", str(file))) for k, v in info_rows(d)], f"squirm info {file}")
+    report.print_summary([(k, v.replace("FILE", str(file))) for k, v in report.info_rows(d)], f"squirm info {file}")
 
 
 @app.command("version")
@@ -749,8 +482,6 @@ def version():
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: one-line errors with exit code 2 for bad input, never a traceback."""
-    from .io import DamagedFileError
-    from .placement import PlacementError
 
     def showwarning(message, category, filename, lineno, file=None, line=None):
         err.print(f"squirm: warning: {message}", markup=False, highlight=False, soft_wrap=True)

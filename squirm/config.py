@@ -1,4 +1,4 @@
-"""Run configurations in TOML: ``squirm run [SCENE] --config FILE.toml`` (DESIGN §6).
+"""Run configurations in TOML: ``squirm run [SCENE] --config FILE.toml`` (docs/usage.md).
 
 A file holds ``scene = "NAME"`` and any options of that scene, named as on the
 command line without the dashes (``t-end = 8.0`` or ``t_end = 8.0``, ``out =
@@ -13,7 +13,7 @@ import difflib
 import tomllib
 from pathlib import Path
 
-from .scenes import InputError
+from .errors import InputError, input_file
 
 SCENES = ("single", "pair", "wall", "suspension", "rheometer")
 
@@ -21,8 +21,7 @@ SCENES = ("single", "pair", "wall", "suspension", "rheometer")
 def read_toml(path: Path, option: str) -> dict:
     """The TOML table in ``path``; a missing or malformed file is an ``InputError`` of ``option``."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(option, f"{path} does not exist")
+    input_file(path, option)
     try:
         return tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:

@@ -1,4 +1,4 @@
-"""The box and the particles: sizes, periodic flags, wall velocities (DESIGN §1, §6)."""
+"""The box and the particles: sizes, periodic flags, wall velocities (docs/physics.md#units-and-conventions)."""
 
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ class Particles:
     def active(self) -> np.ndarray:
         return self.alpha != 0.0
 
-    def copy(self) -> "Particles":
+    def copy(self) -> Particles:
         return Particles(self.x.copy(), self.theta.copy(), self.alpha.copy(), self.R, self.image.copy(), self.beta.copy())
 
     def unwrapped(self, box: Box) -> np.ndarray:

@@ -6,11 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import PlacementError, not_a_file
 from .geometry import Box
-
-
-class PlacementError(ValueError):
-    pass
 
 
 def _gaps_to(box: Box, x: np.ndarray, c: np.ndarray, R: float) -> np.ndarray:
@@ -48,8 +45,8 @@ def read_init(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     is not a number or not finite; and a file that is not text or holds no particle.
     """
     path = Path(path)
-    if not path.is_file():
-        raise PlacementError(f"{path} does not exist")
+    if why := not_a_file(path):
+        raise PlacementError(why)
     try:
         text = path.read_bytes().decode("utf-8-sig")
     except UnicodeDecodeError as e:

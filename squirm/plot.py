@@ -12,6 +12,7 @@ import matplotlib.tri as mtri  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from .errors import index_in, output_dir  # noqa: E402
 from .io import read  # noqa: E402
 
 KINDS = ("field", "snapshot", "trajectories", "eta", "all")
@@ -142,9 +143,14 @@ def eta(d: dict, out: Path, fmt: str = "png") -> Path:
 
 def plot_file(path: str | Path, kind: str = "all", out: str | Path | None = None, step: int = -1,
               fmt: str = "png") -> list[Path]:
+    """The figures ``kind`` of the run file ``path`` in ``out`` (default: beside it); ``step`` indexes
+    the field snapshots or configurations (an ``InputError`` of ``--step`` outside them)."""
     d = read(path)
-    out = Path(out) if out is not None else Path(path).parent
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_dir(Path(out) if out is not None else Path(path).parent)
+    if kind in ("field", "all") and "velocity" in d["fields"]:
+        index_in(step, len(d["fields"]["velocity"]["step"]), "--step", "field snapshots")
+    if kind in ("snapshot", "all"):
+        index_in(step, len(d["position"]["step"]), "--step", "configurations")
     made = []
     if kind in ("field", "all") and "velocity" in d["fields"]:
         made.append(field(d, out, step, fmt))

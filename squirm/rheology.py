@@ -96,3 +96,65 @@ def steady_mean(series: np.ndarray) -> dict:
     return {"mean": float(w.mean()), "stderr": err, "start": int(start), "n": int(n), "tau_int": tau,
             "n_eff": n / (2 * tau), "mean_late": float(w[n // 2:].mean()),
             "drifting": bool(start and start >= latest)}
+
+
+# -- how far the error bar can be trusted -------------------------------------------------------
+
+K = 4000  # AR(1) surrogate series per calibration: the true error to 1/sqrt(2 K) = 1.1 %
+ITER_K = 1000  # per rescaling of the surrogate's tau
+
+
+def blocking(w: np.ndarray) -> list[dict]:
+    """The blocking curve of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461, 1989): the naive
+    standard error of the means of blocks of ``B = 1, 2, 4, ...`` samples, while >= 8 blocks
+    remain.  It rises with ``B`` and levels off at the true standard error once a block is much
+    longer than the correlation; the error of the error is ``1/sqrt(2 (m - 1))`` for ``m`` blocks."""
+    out, b, size = [], np.asarray(w, dtype=float), 1
+    while len(b) >= 8:
+        m = len(b)
+        out.append({"block": size, "blocks": m, "stderr": float(np.sqrt(b.var(ddof=1) / m)),
+                    "rel_err_of_err": float(1 / np.sqrt(2 * (m - 1)))})
+        b = 0.5 * (b[0:m // 2 * 2:2] + b[1:m // 2 * 2:2])
+        size *= 2
+    return out
+
+
+def ar1(rng: np.random.Generator, phi: float, n: int, k: int) -> np.ndarray:
+    """``k`` stationary AR(1) series of ``n`` samples, unit innovations."""
+    e = rng.normal(size=(k, n))
+    x = np.empty((k, n))
+    x[:, 0] = e[:, 0] / np.sqrt(1 - phi**2)
+    for t in range(1, n):
+        x[:, t] = phi * x[:, t - 1] + e[:, t]
+    return x
+
+
+def _surrogate(tau: float, n: int, k: int, seed: int) -> tuple[np.ndarray, np.ndarray, float]:
+    phi = (2 * tau - 1) / (2 * tau + 1)
+    x = ar1(np.random.default_rng(seed), phi, n, k)
+    taus = np.array([integrated_autocorrelation_time(s) for s in x])
+    return x, taus, float(x.mean(axis=1).std(ddof=1))
+
+
+def calibration(tau_obs: float, n: int, seed: int = 0, rounds: int = 4) -> dict:
+    """The error estimator of ``steady_mean`` against the truth on AR(1) surrogates of ``n`` samples,
+    ``x_t = phi x_{t-1} + e_t`` with ``phi = (2 tau - 1)/(2 tau + 1)`` (so ``tau_int = tau`` exactly),
+    whose true standard error is the spread of the means of ``K`` independent series.  On a short
+    series the estimator reports a ``tau_int`` below the true one, so the surrogate's ``tau`` is
+    the one whose *estimated* ``tau_int`` (mean over the series) equals the run's ``tau_obs``,
+    found by rescalings ``tau <- tau * observed / estimated`` (capped at ``n / 8``: beyond that a
+    run this long cannot tell its correlation time, and ``resolved`` is false).
+    ``calibration`` = mean estimated error / true error: below 1, the reported error is low."""
+    tau_obs = max(tau_obs, 0.5 + 1e-9)
+    tau, cap, resolved = tau_obs, n / 8, True
+    for i in range(rounds):
+        _, taus, _ = _surrogate(tau, n, ITER_K, seed + 1 + i)
+        tau = tau * tau_obs / taus.mean()
+        if tau > cap:
+            tau, resolved = cap, False
+            break
+    x, taus, true = _surrogate(tau, n, K, seed)
+    est = np.sqrt(2 * taus * x.var(axis=1, ddof=1) / n)
+    return {"tau_true": float(tau), "tau_estimated_mean": float(taus.mean()), "resolved": resolved,
+            "stderr_true_unit": true, "calibration": float(est.mean() / true),
+            "calibration_median": float(np.median(est) / true)}

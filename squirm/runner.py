@@ -1,4 +1,4 @@
-"""Glue between a scene, the stepper and the writer: builds, runs, records, summarises.
+"""Glue between a scene, the stepper and the writer: builds, runs, records.
 
 The stepper does no I/O; the writer knows no physics; this module is the only
 place where the two meet (Dedalus-style: problem, solver and output handlers
@@ -21,9 +21,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from .fem.solvers import resolved_solver
 from .geometry import Particles
 from .io import Writer
+from .rheology import eta_app
 from .scenes import Scene, build_method
-from .squirmer import reference_speed, swim_direction
-from .rheology import describe_steady, eta_app, steady_mean
 from .stepper import Simulation, min_gap
 
 
@@ -63,8 +62,7 @@ def keep_freed_memory() -> bool:
 
     By default glibc returns every block above its mmap threshold to the kernel on ``free``,
     so each step faults the same large arrays in again, 4 KiB at a time: a fifth of a 30 %
-    rheometer step's CPU went to the kernel (``benchmarks/malloc_env.py``, README "One step of
-    the 30 % rheometer, measured").  ``mallopt(M_MMAP_MAX, 0)`` puts every block in the heap and
+    rheometer step's CPU went to the kernel (``research/step_performance/malloc_env.py``, research/step_performance/README.md).  ``mallopt(M_MMAP_MAX, 0)`` puts every block in the heap and
     ``mallopt(M_TRIM_THRESHOLD, 2 GiB)`` keeps the heap's free top; the arithmetic is untouched
     (bit-identical velocities), the peak memory grows (3.7 -> 5.1 GB at 450 disks).  No-op off
     glibc or with ``SQUIRM_GLIBC_DEFAULTS=1`` (the benchmark's baseline).  True if both took."""
@@ -218,93 +216,3 @@ def resume(path: Path, t_end: float | None = None, steps: int | None = None, qui
         state = State(scene.particles, 0, 0.0)
     rewrite_prefix(path, K)
     return scene, run_scene(scene, path, quiet=quiet, console=console, state=state)
-
-
-def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
-    """Rows of the end-of-run summary of the ``single`` scene."""
-    c = scene.common
-    r0 = result.records[0]
-    e = swim_direction(r0["theta"][0])
-    v = r0["v"][0]
-    speed = float(v @ e)
-    trans = float(v @ np.array([-e[1], e[0]]))
-    U = 0.5 * c.alpha
-    rows = [("R/dx (cells per radius)", f"{c.radius / result.dx:.2f}"),
-            ("speed along theta (step 0)", f"{speed:.6g}"),
-            ("transverse velocity", f"{trans:.3g}" + (f"  ({trans / U:+.2%} of alpha/2)" if U else "")),
-            ("angular velocity", f"{float(r0['omega'][0]):.3g}")]
-    if U:
-        rows.append(("speed / (alpha/2)", f"{speed / U:.5f}"))
-        ref = reference_speed(c.radius, c.alpha, scene.extra.get("boundary", ""))
-        if ref is not None:
-            rows.append(("exact speed in this box", f"{ref:.6g}  (body-fitted FEM, DESIGN §2)"))
-            rows.append(("error against exact", f"{(speed - ref) / ref:+.2%}"))
-        else:
-            rows.append(("error against alpha/2", f"{(speed - U) / U:+.2%}  (unbounded-fluid value; box corrections not tabulated)"))
-    if c.method == "penalty":
-        rows.append(("constraint error int_B |D(u-u_theta)|^2", f"{float(r0['constraint_error'].sum()):.3e}"))
-    rows.append(("relative residual of the solve", f"{r0['residual']:.1e}"))
-    rows += time_rows(result, scene)
-    return rows
-
-
-def interaction_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
-    """Rows for ``pair`` and ``wall``: initial angular velocities, orientation change, gaps."""
-    r0 = result.records[0]
-    th0 = result.records[0]["theta"]
-    th1 = result.final.theta
-    gaps = [r["min_gap"] for r in result.records] + [result.min_gap_final]
-    rows = [("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}")]
-    if scene.common.beta:
-        rows.append(("beta (second mode)", f"{scene.common.beta:+g} ({'puller' if scene.common.beta > 0 else 'pusher'})"))
-    for i in range(len(th0)):
-        vx, vy = (float(c) for c in r0["v"][i])
-        note = "  (vy < 0: towards the wall)" if scene.name == "wall" else ""
-        rows.append((f"particle {i}: velocity at step 0", f"({vx:+.5g}, {vy:+.5g}){note}"))
-        rows.append((f"particle {i}: omega at step 0", f"{float(r0['omega'][i]):+.5g}"))
-        rows.append((f"particle {i}: theta change", f"{float(th1[i] - th0[i]):+.4g} rad"))
-    rows += [("gap: initial -> final", f"{gaps[0]:.4g} -> {gaps[-1]:.4g}"),
-             ("gap never decreased", "yes" if np.all(np.diff(gaps) >= -1e-12) else "no")]
-    return rows + time_rows(result, scene)
-
-
-def suspension_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
-    act = np.array([r["active"] for r in result.records])
-    gaps = np.array([r["min_gap"] for r in result.records] + [result.min_gap_final])
-    rows = [("particles", f"{len(scene.particles)}"),
-            ("area fraction", f"{scene.extra['area_fraction']:.4f}"),
-            ("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}"),
-            ("contact-active steps", f"{int((act > 0).sum())} of {len(act)}"),
-            ("smallest gap over the run (margin)", f"{gaps.min():.4g} ({scene.common.margin:.4g})")]
-    return rows + time_rows(result, scene)
-
-
-def rheometer_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
-    eta = np.array([r["eta_app"] for r in result.records])
-    rows = [("particles", f"{len(scene.particles)} ({'passive' if scene.extra['passive'] else 'active'})"),
-            ("area fraction", f"{scene.extra['area_fraction']:.4f}"),
-            ("shear rate gamma_dot", f"{scene.extra['shear_rate']:.4g}"),
-            ("alpha (Phi)", f"{scene.extra['alpha_used']:.4g} ({scene.extra['phi']})"),
-            ("eta_app: first / last", f"{eta[0]:.6f} / {eta[-1]:.6f}"),
-            ("eta_eff (steady window by MSER-5, correlated error)", describe_steady(steady_mean(eta)))]
-    return rows + time_rows(result, scene)
-
-
-def time_rows(result: RunResult, scene: Scene | None = None) -> list[tuple[str, str]]:
-    st = np.array([r["step_time"] for r in result.records])
-    cs = np.array([r.get("contact_s", 0.0) for r in result.records])
-    later = slice(1, None) if len(st) > 1 else slice(None)  # step 0 carries the one-off symbolic analysis
-    return [("setup (mesh, fluid operator)", f"{result.setup_time:.2f} s"),
-            ("time per step (median, after step 0)", f"{np.median(st[later]):.3f} s"),
-            ("  of which contacts (median)", f"{np.median(cs[later]):.4f} s"),
-            ("steps", f"{result.steps}"),
-            ("h (longest edge) / dx", f"{result.h:.4g} / {result.dx:.4g}")] + grid_rows(scene)
-
-
-def grid_rows(scene: Scene | None) -> list[tuple[str, str]]:
-    """The grid, and with --grid auto its choice and expected error (``resolution``)."""
-    if scene is None:
-        return []
-    c = scene.common
-    how = f"auto: {c.grid_auto}" if c.grid_auto != "no" else "given"
-    return [("grid (cells per unit length)", f"{c.grid} ({how})"), ("contact margin", f"{c.margin:.4g}")]

@@ -1,4 +1,4 @@
-"""Scene builders: options -> (box, particles, mesh, method).  DESIGN §3, §6.
+"""Scene builders: options -> (box, particles, mesh, method).  docs/usage.md.
 
 Every check of the input happens here, before any work, and raises
 ``InputError(option, message)``; the CLI turns it into one line on stderr and
@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
 from .fem.cutcell import RULES
 from .fem.fluid import FluidOperator
 from .fem.mesh import PATTERNS, structured_mesh
@@ -27,7 +28,7 @@ METHODS = ("cutfem", "penalty", "lagrange")
 ELEMENT_CHOICES = ("auto", "p2", "mini")
 
 
-def element_of(c: "Common") -> str:
+def element_of(c: Common) -> str:
     """``auto``: the mini element for the paper's two methods (penalty, lagrange), Taylor-Hood
     P2/P1 for cut-FEM."""
     if c.element != "auto":
@@ -41,17 +42,9 @@ PAPER_MARGIN = math.sqrt(2) / 350
 BETA_MAX = 10.0
 
 
-class InputError(ValueError):
-    """Bad input, naming the option."""
-
-    def __init__(self, option: str, message: str):
-        super().__init__(f"{option}: {message}")
-        self.option = option
-
-
 @dataclass
 class Common:
-    """Options every scene shares (DESIGN §6).  Lengths in box units, time in
+    """Options every scene shares (docs/usage.md).  Lengths in box units, time in
     units of box length / velocity unit, viscosity ``mu = 1``."""
 
     grid: int | str = "auto"  # cells per unit length, or "auto" (``resolve_grid``)
@@ -104,9 +97,9 @@ def _finite(option: str, value) -> None:
 
 
 # Speed error of a centred squirmer (R = 0.05, biperiodic unit box) at 3, 4, 5 cells per
-# diameter, measured with `squirm convergence --case single` (README 'Accuracy').
+# diameter, measured with `squirm convergence --case single` (docs/accuracy.md).
 COARSE_SPEED_ERROR = {
-    ("cutfem", "p2"): {3: "+3.2%", 4: "+2.0%", 5: "+0.8%"},  # element-wise gamma_N (README "Dense suspensions")
+    ("cutfem", "p2"): {3: "+3.2%", 4: "+2.0%", 5: "+0.8%"},  # element-wise gamma_N (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean)
     ("cutfem", "mini"): {3: "+20%", 4: "+11%", 5: "+11%"},
     ("penalty", "mini"): {3: "+149%", 4: "+49%", 5: "+103%"},
     ("lagrange", "mini"): {3: "+92%", 4: "+44%", 5: "+45%"},
@@ -152,7 +145,7 @@ def resolve_grid(c: Common, scene: str | None) -> None:
             c.grid, c.grid_auto = choice.grid, f"tol {c.tol:g}, {choice.describe()}"
             if c.beta:
                 warnings.warn(f"--grid auto's errors were measured for neutral squirmers (beta = 0); with beta = "
-                              f"{c.beta:g} they are larger (README 'Pushers and pullers'): give --grid to be sure",
+                              f"{c.beta:g} they are larger (docs/physics.md#pushers-and-pullers---beta): give --grid to be sure",
                               stacklevel=2)
             return
         try:
@@ -227,7 +220,7 @@ def check_common(c: Common, particles: bool = True, scene: str | None = None) ->
         d, err = _coarse_error(c, cells)
         warnings.warn(f"a diameter spans only {cells:.1f} cells (< 8): the speed of one squirmer is {err} off at "
                       f"{d} cells ({c.method}, {element_of(c)}; measured, tests/test_extreme.py); "
-                      "see README 'Accuracy of the methods'", stacklevel=2)
+                      "see docs/accuracy.md", stacklevel=2)
 
 
 def build_method(box: Box, c: Common):
@@ -380,6 +373,17 @@ def parse_pair(text: str, option: str) -> tuple[float, float]:
     return a, b
 
 
+def parse_floats(text: str, option: str) -> list[float]:
+    """Comma-separated finite positive numbers, or a one-line error naming ``option``."""
+    try:
+        vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(option, f"expected numbers separated by commas (got {text!r})") from None
+    if not vals or not all(math.isfinite(v) and v > 0 for v in vals):
+        raise InputError(option, f"expected finite positive numbers separated by commas (got {text!r})")
+    return vals
+
+
 def build(scene: str, options: dict) -> Scene:
     """The scene ``squirm run SCENE`` builds from ``options``: names as on the command line
     without the dashes (``t-end`` or ``t_end``), values typed as in a --config file.  The
@@ -447,9 +451,18 @@ def scene_from_file(d: dict, t_end: float | None = None, steps: int | None = Non
     return Scene(d["parameters"]["scene"], box, P, c, par)
 
 
+def planned_steps(par: dict, default: int | None = None) -> int:
+    """The steps a run file's ``/parameters`` plan: ``ceil(t_end / dt)``, else ``steps``."""
+    if par.get("t_end", "none") != "none":
+        return int(math.ceil(float(par["t_end"]) / float(par["dt"]) - 1e-9))
+    return int(par["steps"]) if default is None else int(par.get("steps", default))
+
+
 def output_path(path: Path, overwrite: bool) -> Path:
     """Check an output file can be written, before any work."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError("--out", f"{path} is a directory, not a file")
     if path.exists() and not overwrite:
         raise InputError("--out", f"{path} exists (use --overwrite)")
     parent = path.parent if str(path.parent) else Path(".")

@@ -1,7 +1,6 @@
 """Squirming slip and its Stokes extension inside the disk, in closed form.
 
-DESIGN §1 / paper eqs. (1), (10), with the second squirming mode (README "Pushers and
-pullers").  With ``psi = phi - theta`` the slip is::
+docs/physics.md#units-and-conventions / paper eqs. (1), (10), with the second squirming mode (docs/physics.md#pushers-and-pullers---beta).  With ``psi = phi - theta`` the slip is::
 
     u_s = alpha (sin psi + beta sin 2 psi) e_phi,
 
@@ -75,7 +74,7 @@ def swim_direction(theta):
 def exact_exterior(x, centre, theta, alpha, R, beta=0.0):
     """Exact exterior flow of an isolated squirmer, unbounded fluid, lab frame; ``r >= R``.
 
-    With ``psi = phi - theta`` and ``U = alpha/2`` (DESIGN §1 for mode 1)::
+    With ``psi = phi - theta`` and ``U = alpha/2`` (docs/physics.md#units-and-conventions, for mode 1)::
 
         u = U (R/r)^2 (cos psi e_r + sin psi e_phi)
           + alpha beta [ -(R/r) (1 - R^2/r^2) cos 2 psi e_r + (R/r)^3 sin 2 psi e_phi ].
@@ -100,7 +99,7 @@ def exact_exterior(x, centre, theta, alpha, R, beta=0.0):
 
 
 # Speeds of one squirmer (alpha = 1) in the unit box, from body-fitted conforming
-# FEM converged to 1e-8 (DESIGN §2): biperiodic with the zero-mean-velocity gauge,
+# FEM converged to 1e-8 (docs/physics.md#exact-values): biperiodic with the zero-mean-velocity gauge,
 # and the closed box with no-slip walls.  Keyed by radius.
 EXACT_SPEED_UNIT_BOX = {
     "periodic": {0.015: 0.499647, 0.05: 0.496073, 0.1: 0.484270},

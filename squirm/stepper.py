@@ -19,11 +19,13 @@ resumed from a file continues exactly.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Callable, Iterator, Protocol
+from typing import Protocol
 
 import numpy as np
 
+from .errors import DivergenceError
 from .geometry import Box, Particles
 
 INTEGRATORS = ("euler", "ab2", "rk2")
@@ -33,10 +35,6 @@ class Method(Protocol):
     name: str
 
     def solve(self, particles: Particles): ...
-
-
-class DivergenceError(RuntimeError):
-    """A NaN or an absurd particle velocity: the run stops before using it."""
 
 
 @dataclass
@@ -76,7 +74,7 @@ def min_gap(box: Box, particles: Particles) -> float:
 
 def speed_bound(box: Box, particles: Particles, factor: float = 100.0) -> float:
     """Sane bound on a particle speed: ``factor`` times the free swimming speed plus the
-    wall speed (DESIGN: alpha/2 in an unbounded fluid); for passive particles between
+    wall speed (docs/physics.md: alpha/2 in an unbounded fluid); for passive particles between
     still walls, ``factor`` times the unit velocity scale."""
     alpha = float(np.max(np.abs(particles.alpha))) if len(particles) else 0.0
     ref = 0.5 * alpha + max(abs(s) for s in box.wall_speed)

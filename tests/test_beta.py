@@ -1,6 +1,6 @@
 """Pushers and pullers: the second squirming mode ``beta`` in every method and scene.
 
-Exact statements used (README "Pushers and pullers"):
+Exact statements used (docs/physics.md#pushers-and-pullers---beta):
 * a lone squirmer's speed is alpha/2 and its rotation 0 in an unbounded fluid for every beta;
 * in the biperiodic box the configuration (one squirmer, its lattice of images, the
   mode-2 slip) is invariant under the point reflection about its centre, which reverses
@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from squirm.cli import main
-from squirm.convergence import exterior_l2
 from squirm.geometry import Box, Particles
 from squirm.io import read, rewrite_prefix
 from squirm.scenes import Common, build_method
+from squirm.studies.convergence import exterior_l2
 
 
 def _velocity(tmp_path, *args):
@@ -49,7 +49,7 @@ def test_the_rotation_a_puller_gets_in_the_biperiodic_box_is_a_discretisation_er
     with the grid in every method.  Measured |omega| at R/dx 5 / 10 / 20 / 40: cutfem 2.1e-3 /
     1.1e-3 / 2.7e-4 / 6.7e-5 (second order from R/dx 10); penalty - / 1.71 / 1.06 / 0.61 and
     lagrange - / 0.55 / 0.33 / 0.17 (order 0.7-1: the paper's methods spin a puller at
-    8 % and 3 % of alpha beta / R at R/dx 10; README "Pushers and pullers")."""
+    8 % and 3 % of alpha beta / R at R/dx 10; docs/physics.md#pushers-and-pullers---beta)."""
     base = ["single", "--radius", "0.1", "--method", method, "--beta", "2", "--position", "0.5071,0.4932",
             "--theta", "0.3"]
     w = [abs(_velocity(tmp_path, *base, "--grid", str(g))[1][0]) for g in grids]

@@ -107,3 +107,38 @@ def test_suspension_defaults_give_the_papers_area_fractions():
     assert grid == "auto"  # the grid is chosen by measured error (tests/test_resolution.py)
     for n, phi in ((100, 0.12), (300, 0.36)):
         assert n * math.pi * R**2 == pytest.approx(phi, abs=5e-3)
+
+
+def _one_line_exit_2(capsys, args):
+    """The class of input that once ended in a traceback: out-of-range indices, and paths that
+    exist but are of the wrong kind.  Each is one line on stderr and exit code 2."""
+    rc = main(args)
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and err.startswith("squirm: error: ")
+    return err
+
+
+def test_out_of_range_indices_and_paths_of_the_wrong_kind_are_one_line(tmp_path, capsys):
+    run = tmp_path / "a.h5"
+    assert main(["run", "single", "--grid", "40", "--steps", "2", "--save-fields", "1", "--out", str(run),
+                 "--quiet"]) == 0
+    capsys.readouterr()  # the coarse grid's warning
+    d = tmp_path / "d"
+    d.mkdir()
+    (tmp_path / "m.gif").mkdir()
+    a_file = tmp_path / "f.txt"
+    a_file.write_text("x")
+    assert "--step" in _one_line_exit_2(capsys, ["plot", str(run), "--step", "99"])
+    assert "--step" in _one_line_exit_2(capsys, ["plot", str(run), "--kind", "snapshot", "--step", "-4"])
+    assert "--step" in _one_line_exit_2(capsys, ["plot", str(run), "--kind", "field", "--step", "2"])
+    assert "--out" in _one_line_exit_2(capsys, ["plot", str(run), "--out", str(a_file)])
+    assert "directory" in _one_line_exit_2(capsys, ["run", "single", "--grid", "40", "--radius", "0.1", "--steps", "1",
+                                                    "--out", str(d), "--overwrite", "--quiet"])
+    assert "directory" in _one_line_exit_2(capsys, ["animate", str(run), "--out", str(tmp_path / "m.gif"),
+                                                    "--overwrite"])
+    for args in (["info", str(d)], ["plot", str(d)], ["animate", str(d)], ["run", "--resume", str(d)],
+                 ["run", "single", "--config", str(d)], ["sweep", str(d)],
+                 ["run", "rheometer", "--init", str(d), "--grid", "40", "--radius", "0.1", "--steps", "1"]):
+        assert "is a directory, not a file" in _one_line_exit_2(capsys, args), args
+    assert main(["plot", str(run), "--step", "-1", "--kind", "snapshot", "--out", str(d)]) == 0  # in range: fine

@@ -5,7 +5,7 @@ import csv
 import numpy as np
 
 from squirm.cli import main
-from squirm.convergence import richardson
+from squirm.studies.convergence import richardson
 
 
 def _rows(path):

@@ -2,19 +2,19 @@
 
 Asserted at R/dx = 5 (R = 0.05, grid 100: the paper's cells per radius, in a box
 that keeps CI fast); the same at R = 0.015, grid 350, is in
-``benchmarks/accuracy.py`` and the README.
+``benchmarks/accuracy.py`` and docs/accuracy.md.
 """
 
 import numpy as np
 import pytest
-
 from conftest import body_frame, cutfem, fluid_el, one, richardson
+
 from squirm.fem.faces import interior_faces, p1_jumps, p2_jumps
 from squirm.fem.mesh import structured_mesh
 from squirm.geometry import Box, Particles
 
 R = 0.05
-EXACT = 0.496073  # biperiodic unit box, R = 0.05 (DESIGN §2)
+EXACT = 0.496073  # biperiodic unit box, R = 0.05 (docs/physics.md#exact-values)
 CHANNEL = ((True, False), (0.0, 0.0))
 SHEAR = ((True, False), (-0.5, 0.5))
 

@@ -4,9 +4,9 @@ particle's velocity meets the target against a finer grid.
 The cause of the sporadic per-particle errors was a Nitsche parameter below the
 coercivity threshold of the symmetric form: with ``gamma_N = 20`` and ghost
 penalties of 0.01 the velocity block of a 30 % suspension had 70-130 negative
-eigenvalues (README "Dense suspensions"), and a particle whose cut elements carry
+eigenvalues (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean), and a particle whose cut elements carry
 an eigenvalue near zero got a rotation tens of percent off.  The configurations are
-those of ``benchmarks/dense_accuracy.py`` (38 disks of R = 0.05, 30 %, gaps >= the
+those of ``squirm.studies.accuracy`` (38 disks of R = 0.05, 30 %, gaps >= the
 margin sqrt(2)/100).
 """
 
@@ -14,12 +14,7 @@ import numpy as np
 import pytest
 
 from squirm.fem.solvers import pardiso_available
-
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from dense_accuracy import DEFAULT, errors, method, random_config  # noqa: E402
+from squirm.studies.accuracy import DEFAULT, errors, method, random_config
 
 MARGIN = np.sqrt(2) / 100
 needs_mkl = pytest.mark.skipif(not pardiso_available(), reason="the inertia count uses MKL PARDISO")

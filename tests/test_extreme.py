@@ -5,14 +5,13 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import cutfem, one, penalty
 
 from squirm.contact import Contacts
 from squirm.geometry import Box, Particles
 from squirm.scenes import Common, build_method, single
 from squirm.squirmer import reference_speed
 from squirm.stepper import Simulation, min_gap
-
-from conftest import cutfem, one, penalty
 
 
 def test_penalty_eps_from_1e_1_to_1e_10_converges_without_loss_to_1e_8():
@@ -32,7 +31,7 @@ def test_penalty_eps_from_1e_1_to_1e_10_converges_without_loss_to_1e_8():
 def test_particle_straddling_a_periodic_side_moves_like_one_at_the_centre(where):
     """The mesh is periodic with spacing 1/40: a shift by whole cells is a symmetry,
     so velocities agree to round-off; a shift by a fraction of a cell changes the cut
-    geometry only, within the measured jitter (README: 0.05 % at grid 350).  R = 0.0937:
+    geometry only, within the measured jitter (docs/accuracy.md: 0.05 % at grid 350).  R = 0.0937:
     no mesh node on the circle (R = 0.1 = 4 dx puts nodes exactly on it, where
     round-off decides their side and the velocities change by 1e-5)."""
     m = cutfem(40)

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import fluid, one, penalty
+
 from squirm.fem.cutcell import disk_quadrature
 from squirm.fem.mesh import structured_mesh
 from squirm.fem.penalty import PenaltyMethod

@@ -1,5 +1,5 @@
 """runner.keep_freed_memory: a block freed by one step is reused by the next without faulting
-its pages in again (the kernel share of a campaign step, README "One step of the 30 %
+its pages in again (the kernel share of a campaign step, research/step_performance/README.md, "One step of the 30 %
 rheometer, measured").  Each case runs in a fresh interpreter, so the test process's own
 allocator keeps glibc's defaults."""
 
@@ -62,7 +62,7 @@ def _refaults_in_a_worker_thread():
 def test_a_sweep_worker_thread_reuses_a_freed_block_without_page_faults(tmp_path, monkeypatch):
     """The campaign's workers: MALLOC_ARENA_MAX=1 must be in the worker's environment when it
     starts (sweep.worker_environ); without it the point's thread arena refaults every block."""
-    from squirm import sweep
+    from squirm.studies import sweep
 
     spec = tmp_path / "spec.toml"
     spec.write_text('scene = "rheometer"\nseeds = 1\n[fixed]\ngrid = 20\nradius = 0.08\nsteps = 1\nn = 2\n')

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from conftest import fluid_el, one
+
 from squirm.fem.lagrange import LagrangeMethod
 
 R = 0.05

@@ -2,18 +2,18 @@
 
 It is known to be inaccurate at the paper's resolution (issue 2/3): these tests
 check convergence, symmetry, conservation and conditioning, not the 1 % goal.
-Measured numbers are in the README ("Accuracy of the methods").
+Measured numbers are in the docs/accuracy.md.
 """
 
 import numpy as np
 import pytest
-
 from conftest import body_frame, one, penalty
+
 from squirm.squirmer import exact_exterior
 
 R = 0.05
 U = 0.5
-EXACT = 0.496073  # biperiodic unit box, R = 0.05 (DESIGN §2)
+EXACT = 0.496073  # biperiodic unit box, R = 0.05 (docs/physics.md#exact-values)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_passive_particle_in_fluid_at_rest_stays_at_rest():
 def test_speed_converges_towards_the_exact_value_under_refinement(speeds):
     err = {g: abs(body_frame(s.v[0], 0.0)[0] - EXACT) for g, s in speeds.items()}
     assert err[50] > err[100] > err[200]
-    # observed order between grid 100 and 200 is about 0.5 (README table); a method that
+    # observed order between grid 100 and 200 is about 0.5 (docs/accuracy.md); a method that
     # stopped converging would give a ratio near 1
     assert err[100] / err[200] > 1.2
 
@@ -96,7 +96,7 @@ def test_constraint_error_decreases_with_eps_until_the_discretisation_floor():
 
 def test_cut_cell_rule_is_smoother_than_the_indicator():
     """A particle moved across a cell in steps of dx/20: the sub-cell rule's spurious
-    rotation is several times smaller than the indicator's (README 'Smoothness')."""
+    rotation is several times smaller than the indicator's (docs/accuracy.md: `benchmarks/smoothness.py`)."""
     out = {}
     for rule in ("subcell", "indicator"):
         m = penalty(100, rule=rule)

@@ -119,19 +119,14 @@ def test_a_series_still_drifting_is_flagged():
 
 
 def test_the_error_bar_calibration_finds_the_short_series_bias():
-    """``benchmarks/error_bars.calibration`` on a case with a known answer: AR(1) series of 620
+    """``rheology.calibration`` on a case with a known answer: AR(1) series of 620
     samples with tau_int = 27 exactly (the cut-FEM passive run's window).  On series this short
     the estimator reports a lower tau_int and a lower error than the truth; given the estimator's
     mean tau_int, the calibration must find the true tau_int back (within 15 %: four rescalings
     of 1000 series, each tau estimate scattered by ~30 %) and a ratio estimated/true below 0.9,
     as the ensemble itself shows.  A long series (4000 samples, tau 2) calibrates to 1 within 6 %
     (4000 series: the true error to 1.1 %)."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    from error_bars import ar1, calibration
-    from squirm.rheology import integrated_autocorrelation_time
+    from squirm.rheology import ar1, calibration, integrated_autocorrelation_time
 
     tau, n = 27.0, 620
     x = ar1(np.random.default_rng(11), (2 * tau - 1) / (2 * tau + 1), n, 1000)

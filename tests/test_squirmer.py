@@ -1,4 +1,4 @@
-"""Closed forms of DESIGN §1 (and of the second mode, beta) checked against their definitions."""
+"""Closed forms of docs/physics.md#units-and-conventions (and of the second mode, beta) checked against their definitions."""
 
 import numpy as np
 import pytest

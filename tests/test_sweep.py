@@ -10,7 +10,7 @@ import pytest
 
 from squirm.cli import main
 from squirm.io import read
-from squirm.sweep import load_spec, run_sweep
+from squirm.studies.sweep import load_spec, run_sweep
 
 SPEC = """
 scene = "rheometer"
@@ -98,7 +98,7 @@ def test_a_killed_worker_is_replaced_and_every_point_is_there_once(tmp_path):
 def test_a_failing_point_is_recorded_while_the_others_complete(tmp_path, capsys):
     """A point that fails on its worker (here one the command line would have refused up
     front: `squirm sweep` checks every point first, so the library call is used)."""
-    from squirm.sweep import load_spec, run_sweep
+    from squirm.studies.sweep import load_spec, run_sweep
 
     p = tmp_path / "spec.toml"
     p.write_text('scene = "suspension"\nseeds = 1\npoints = [{n = 2}, {n = 3000}]\n'
@@ -128,7 +128,7 @@ def test_a_manifest_keeps_the_rows_of_earlier_sweeps_on_the_same_directory(tmp_p
     """`squirm viscosity --n 450 --seeds 0,1` then `--seeds 0` on one --out: the second command's
     points are a different set, and the rows of the first command's other runs must survive
     (they are the only record of those runs' worker and elapsed time)."""
-    from squirm.sweep import Manifest, Point
+    from squirm.studies.sweep import Manifest, Point
 
     first = Manifest(tmp_path, [Point(i, "rheometer", {"n": 3}, 0) for i in ("a", "b")])
     for i in ("a", "b"):
@@ -146,7 +146,7 @@ def test_the_workers_run_without_dasks_profiler_and_with_slow_housekeeping(tmp_p
     """sweep.QUIET_DASK reaches the nannies, their workers and the scheduler: no statistical
     profiler on the point's thread, ticks and psutil reads at most once a second.  With
     SQUIRM_DASK_DEFAULTS=1 Dask's own (10 ms, 20 ms, 100 ms) come back, so the check can fail."""
-    from squirm import sweep
+    from squirm.studies import sweep
 
     p = tmp_path / "spec.toml"
     p.write_text('scene = "rheometer"\nseeds = 1\n[fixed]\ngrid = 20\nradius = 0.08\nsteps = 1\nn = 2\n')

@@ -4,11 +4,10 @@ no output file left behind (issue 20).  Commands: ``run --init``, ``run --config
 ``run --resume``, ``info``, ``plot``, ``animate``, ``sweep``."""
 
 import contextlib
-import re
 import io
+import re
 
 import h5py
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st

@@ -83,7 +83,7 @@ def test_status_reports_runs_in_progress_and_the_exported_series_recompute_the_t
                 "# packages: numpy ", "# wall_s: ", "# grid: 40"):
         assert key in header
     assert main(["viscosity", "--status", str(res)]) == 0
-    from squirm.viscosity import collect, table
+    from squirm.studies.viscosity import collect, table
 
     (a,) = table(collect(res))
     (b,) = _rows(out / "viscosity.csv")
@@ -115,7 +115,7 @@ def test_a_campaign_continued_elsewhere_reports_its_exported_runs_beside_its_car
     for key in ("active_eta", "passive_eta", "active_err", "passive_err"):
         assert float(again[key]) == pytest.approx(float(whole[key]), rel=1e-12), key
     assert {f.name: f.read_bytes() for f in (out / "eta_app").glob("*_s0.csv")} == exported
-    from squirm.viscosity import collect
+    from squirm.studies.viscosity import collect
 
     kinds = {(r.id, r.exported) for r in collect(out)}
     assert kinds == {("rheometer_0.050_active_s0", True), ("rheometer_0.050_passive_s0", True),
@@ -132,13 +132,13 @@ def test_a_campaign_continued_elsewhere_reports_its_exported_runs_beside_its_car
 
 
 def test_sweep_and_viscosity_do_not_import_the_command_line():
-    code = ("import sys, squirm.sweep, squirm.viscosity\n"
+    code = ("import sys, squirm.studies.sweep, squirm.studies.viscosity\n"
             "assert 'squirm.cli' not in sys.modules, 'imported squirm.cli'\n")
     subprocess.run([sys.executable, "-c", code], check=True)
-    import squirm.sweep
-    import squirm.viscosity
+    import squirm.studies.sweep
+    import squirm.studies.viscosity
 
-    for mod in (squirm.sweep, squirm.viscosity):
+    for mod in (squirm.studies.sweep, squirm.studies.viscosity):
         assert "from .cli" not in open(mod.__file__).read()
 
 
@@ -217,7 +217,7 @@ def test_a_rerun_with_other_options_on_the_same_out_is_refused(tmp_path, capsys)
 def test_the_default_campaign_is_the_papers_150_300_450_disks(tmp_path, capsys):
     """Without --n or --fractions the campaign runs the paper's counts (§6.4), whose fractions
     are 10.6 / 21.2 / 31.8 %, not 10 / 20 / 30 % (141 / 283 / 424 disks); --n 3 places 3 disks."""
-    from squirm.cli import campaign_fractions
+    from squirm.studies.campaign import campaign_fractions
 
     fr = campaign_fractions(None, None, 0.015)
     assert [round(f / (np.pi * 0.015**2)) for f in fr] == [150, 300, 450]
@@ -233,14 +233,14 @@ def test_the_papers_whole_run_mean_is_reported_beside_the_steady_window():
     """The paper's eta_eff is the mean over the whole run (§6.4), transient included; ours starts
     after the detected transient.  On a series with a decaying start they must differ, and each
     must be its own definition exactly."""
-    from squirm.viscosity import RunResult, aggregate, status_rows
+    from squirm.studies.viscosity import RheometerSeries, aggregate, status_rows
 
     rng = np.random.default_rng(3)
     runs = []
     for seed in (0, 1):
         x = 2.0 + 0.01 * rng.standard_normal(400)
         x[:40] += np.linspace(1.0, 0.0, 40)  # a transient of 40 steps
-        runs.append(RunResult(f"r{seed}", 0.3, "active", seed, 10, 0.3, 400, 400, 0.01, x, 1.0, {}))
+        runs.append(RheometerSeries(f"r{seed}", 0.3, "active", seed, 10, 0.3, 400, 400, 0.01, x, 1.0, {}))
     a = aggregate(runs)
     assert a["eta_whole"] == pytest.approx(np.mean([r.eta_app.mean() for r in runs]), rel=1e-14)
     assert a["eta_whole"] - a["eta"] == pytest.approx(0.05, abs=0.01)  # 40 steps x mean excess 0.5 / 400
@@ -252,10 +252,10 @@ def test_the_difference_is_also_reported_seed_by_seed_with_its_scatter():
     """Per seed, d_s = (eta_a - eta_p) / eta_p of the two runs of that seed; the scatter is
     std(d_s, ddof=1) / sqrt(n).  Constant series make every steady mean exact, so both are known
     in closed form: d = (+0.10, +0.02), scatter |0.10 - 0.02| / 2 = 0.04."""
-    from squirm.viscosity import RunResult, table
+    from squirm.studies.viscosity import RheometerSeries, table
 
     def run(kind, seed, value):
-        return RunResult(f"{kind}{seed}", 0.3, kind, seed, 10, 0.3, 200, 200, 0.01, np.full(200, value), 1.0, {})
+        return RheometerSeries(f"{kind}{seed}", 0.3, kind, seed, 10, 0.3, 200, 200, 0.01, np.full(200, value), 1.0, {})
 
     runs = [run("passive", 0, 2.0), run("active", 0, 2.2), run("passive", 1, 2.5), run("active", 1, 2.55),
             run("active", 2, 9.0)]  # seed 2 has no passive run: left out of the seed-by-seed difference
@@ -293,7 +293,7 @@ def test_the_progress_poll_counts_every_run_up_to_the_planned_total(tmp_path):
     sets up and runs (its setup alone is many polls); the files end with all their steps."""
     from dataclasses import asdict
 
-    import squirm.viscosity as V
+    import squirm.studies.campaign as V
     from squirm.scenes import Common
 
     c = Common(grid=40, radius=0.05, dt=0.01, t_end=0.05)

@@ -7,7 +7,7 @@ Rules:
   distance ``R - |x - x_i|`` is interpolated linearly on each, and the part where
   it is positive (a triangle or a quadrilateral) carries the degree-4 rule.  The
   integrated region then moves continuously with the particle, so its velocity
-  varies smoothly with its position (DESIGN §2).
+  varies smoothly with its position (docs/physics.md#exact-values).
 * ``indicator``: the degree-4 rule on every touched element with the weights of
   points outside the disk set to zero (the "indicator at a few points" baseline).
 

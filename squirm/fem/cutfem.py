@@ -37,12 +37,12 @@ import scipy.sparse as sp
 
 from ..geometry import Particles
 from ..squirmer import slip
+from . import mini, p2
 from .arcs import segment_quadrature
 from .cutcell import disk_quadrature
-from . import mini, p2
 from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
-from .penalty import FlowSolution
+from .solution import FlowSolution
 from .solvers import Pardiso, make_solver, resolved_solver
 from .sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symmetric_matvec
 
@@ -136,7 +136,7 @@ class CutFEMMethod:
     name = "cutfem"
 
     # Nitsche and ghost-penalty parameters (gamma_n, gamma_u, gamma_p) and the element-wise
-    # factor gamma_local (``_gamma``), chosen by measurement (README "Dense suspensions",
+    # factor gamma_local (``_gamma``), chosen by measurement (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean,
     # benchmarks/dense_accuracy.py).  P2: the symmetric form is coercive only if the Nitsche
     # parameter beats the inverse constant of the cut elements.  A constant gamma_N = 20 with
     # ghost penalties of 0.01 left the velocity block of a 30 % suspension with 60-150
@@ -217,7 +217,7 @@ class CutFEMMethod:
         return disks, arcs, inside, cut
 
     # -- assembly ----------------------------------------------------------
-    def _cut_moments(self, disks, cut) -> "CutMoments":
+    def _cut_moments(self, disks, cut) -> CutMoments:
         """The disks' quadrature points in cut elements, grouped by element, and the
         moments ``M_ab = int_{T∩B_h} lam_a lam_b`` of each cut element that has points (from the
         pieces' closed-form moments when the disks carry no points: then no points are kept)."""
@@ -516,7 +516,7 @@ class CutFEMMethod:
         U = merge_upper(N, fluid, extra, keep)
         return U, b[keep], (fluid, extra), gvec, np.nonzero(keep)[0]
 
-    def assemble(self, particles: Particles) -> "CutSystem":
+    def assemble(self, particles: Particles) -> CutSystem:
         """The constrained system of configuration ``particles`` and what its post-processing needs."""
         F = self.fluid
         tm = {}
@@ -539,7 +539,6 @@ class CutFEMMethod:
         nit = self._nitsche(particles, arcs, Kcut, cut)
         el, owner, M, f = nit
         kv = len(self.vel_loc) + 3
-        elems = np.concatenate([inside, cut])
         # element-local parts: inside elements removed, cut elements' fluid part, Nitsche fluid block
         fluid_data = F.data.copy()
         scatter_add(fluid_data, F.elem_idx[inside], -F.C_loc[et[inside]])
@@ -561,7 +560,7 @@ class CutFEMMethod:
 
         The symmetric Nitsche form ``2 mu |D u|^2 - 2 <2 mu D(u) n, u - U> + gamma_N mu/h |u - U|^2
         + ghost`` is positive only if ``gamma_N`` beats the inverse constant of the cut elements,
-        which the ghost penalty bounds (README "Dense suspensions").  Counted from the inertia of
+        which the ghost penalty bounds (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean).  Counted from the inertia of
         an LDL^T factorisation (PARDISO, Sylvester's law of inertia); needs MKL."""
         F = self.fluid
         S = self.assemble(particles)
@@ -668,7 +667,6 @@ class CutFEMMethod:
             X %= q * nx
         if per[1]:
             Y %= q * ny
-        nv, nf = F.nv, F.n_dof
         dof_node, dof_kind = self._dof_node_kind()
         fc = self.faces
         e0 = fc.elems[:, 0]
@@ -694,7 +692,7 @@ class CutFEMMethod:
         return (np.concatenate([np.arange(nv), np.arange(nv), np.arange(nf - 2 * nv)]),
                 np.concatenate([np.zeros(2 * nv, dtype=np.int64), np.ones(nf - 2 * nv, dtype=np.int64)]))
 
-    def _metis_order(self, S: "CutSystem", n: int) -> np.ndarray:
+    def _metis_order(self, S: CutSystem, n: int) -> np.ndarray:
         """The elimination order of this step's system by METIS on its vertex graph
         (``ordering.metis_order``): every mesh vertex one graph vertex, each rigid body one, the
         P2 edge nodes placed after the earlier of their ends."""
@@ -716,7 +714,7 @@ class CutFEMMethod:
                            np.concatenate([ends, np.zeros((3 * n, 2), dtype=np.int64)])[f], nr + n,
                            np.concatenate([kind, np.full(3 * n, 2)])[f], np.concatenate([node, nv + body])[f])
 
-    def _elimination_order(self, S: "CutSystem", n: int) -> np.ndarray:
+    def _elimination_order(self, S: CutSystem, n: int) -> np.ndarray:
         """The elimination order of this step's system (``ordering.py``): the geometric nested
         dissection with separators that avoid this step's ghost-penalty faces, the nodes those
         faces couple across a separator lifted into it, and each particle's ``V_i`` after the

@@ -15,7 +15,7 @@ rotation of the trace on the circle.
 
 Multipliers: P1 in the polar angle on ``M_i = ceil(2 pi R / (3 dx))`` nodes
 attached to the particle.  Spacing three cells: with two (the usual rule of
-thumb) the multiplier picks up high-frequency modes at some resolutions (README
+thumb) the multiplier picks up high-frequency modes at some resolutions (docs/accuracy.md
 "Accuracy"); the velocities hardly depend on it.
 Traces use exact arcs (``arcs.circle_quadrature``); for the mini element the
 condensed bubbles enter the trace through ``u_b = Kbb^-1 (f_b - Kbr u_r)``.
@@ -33,7 +33,7 @@ from ..squirmer import slip
 from . import mini, p2
 from .arcs import circle_quadrature
 from .fluid import FluidOperator
-from .penalty import FlowSolution
+from .solution import FlowSolution
 from .solvers import make_solver
 
 

@@ -17,7 +17,7 @@ holds every node coupled to it, after that subtree's separator (``rigid_blocks``
 changes from step to step -- which elements are cut, the ghost-penalty faces, the fixed
 DOFs -- changes the pattern, not the order, so a step needs only the symbolic
 factorisation of the given order (``PardisoSolver`` with ``perm``), not a new ordering and
-matching (measured in benchmarks/step.py and the README, "Accuracy per second").
+matching (measured with benchmarks/step.py: docs/performance.md).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ Particle velocities by eqs. (19)-(20)::
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,27 +24,11 @@ from ..geometry import Particles
 from ..squirmer import D_u_theta, u_theta
 from .cutcell import disk_quadrature
 from .fluid import FluidOperator, condense
-from .mini import SQ2, basis_at, N_VEL
+from .mini import N_VEL, SQ2, basis_at
+from .solution import FlowSolution
 from .solvers import make_solver
 
 EPS_RANGE = (1e-10, 1e-1)
-
-
-@dataclass
-class FlowSolution:
-    """One solve: nodal P1 velocity ``u`` (nr, 2), bubbles ``u_b`` (ne, 2), pressure
-    ``p`` (nr,), particle velocities ``v`` (n, 2), ``omega`` (n,), the constraint
-    error ``int_B |D(u - u_theta)|^2`` per particle, and the solve's residual."""
-
-    u: np.ndarray
-    u_b: np.ndarray
-    p: np.ndarray
-    v: np.ndarray
-    omega: np.ndarray
-    constraint_error: np.ndarray
-    residual: float
-    reaction: np.ndarray | None = None  # residual K u - f of every fluid row before the constraints (n_dof)
-    timings: dict = field(default_factory=dict)
 
 
 @dataclass

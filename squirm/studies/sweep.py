@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import csv
 import itertools
-import math
 import os
 import time
 from dataclasses import dataclass
@@ -39,8 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import SCENES, read_toml
-from .scenes import InputError
+from ..config import SCENES, read_toml
+from ..scenes import InputError, planned_steps
 
 STATUS = ("done", "failed", "pending")
 
@@ -118,16 +117,9 @@ def load_spec(path: Path) -> tuple[str, list[Point]]:
     return scene, points
 
 
-def planned_steps(par: dict, default: int | None = None) -> int:
-    """The steps a run file's ``/parameters`` plan: ``ceil(t_end / dt)``, else ``steps``."""
-    if par.get("t_end", "none") != "none":
-        return int(math.ceil(float(par["t_end"]) / float(par["dt"]) - 1e-9))
-    return int(par["steps"]) if default is None else int(par.get("steps", default))
-
-
 def file_state(path: Path) -> str:
     """``done`` (every planned step is in the file), ``partial`` or ``missing``."""
-    from .io import DamagedFileError, read
+    from ..io import DamagedFileError, read
 
     if not path.exists():
         return "missing"
@@ -140,8 +132,8 @@ def file_state(path: Path) -> str:
 
 def summary(path: Path) -> dict:
     """Summary numbers of a finished point's file."""
-    from .io import read
-    from .rheology import steady_mean
+    from ..io import read
+    from ..rheology import steady_mean
 
     d = read(path)
     out = {"complete_steps": d["complete_steps"], "wall_s": float(d["observables"]["step_time"]["value"].sum())}
@@ -164,10 +156,10 @@ def run_point(point: Point, out_dir: str) -> dict:
     (``scenes.build``, ``runner.run_scene``, ``runner.resume``)."""
     import warnings
 
-    from .io import DamagedFileError
-    from .runner import resume, run_scene
-    from .scenes import build, output_path
-    from .stepper import DivergenceError
+    from ..io import DamagedFileError
+    from ..runner import resume, run_scene
+    from ..scenes import build, output_path
+    from ..stepper import DivergenceError
 
     path = Path(out_dir) / f"{point.id}.h5"
     t0 = time.perf_counter()
@@ -193,7 +185,7 @@ def run_point(point: Point, out_dir: str) -> dict:
 
 
 def _resumable(path: Path) -> bool:
-    from .io import DamagedFileError, read
+    from ..io import DamagedFileError, read
 
     try:
         return "scene" in read(path)["parameters"]
@@ -258,7 +250,7 @@ def worker_environ(env: dict[str, str]) -> dict[str, str]:
 # Dask's housekeeping, at its defaults, took 5-8 % of a core in each worker's event loop and as
 # much in the client's (measured per thread): the worker samples the point thread's stack every
 # 10 ms (its profiler), each server ticks every 20 ms and reads psutil every 0.5 s, and each
-# nanny reads its worker's memory every 0.1 s (README "One step of the 30 % rheometer,
+# nanny reads its worker's memory every 0.1 s (research/step_performance/README.md, "One step of the 30 % rheometer,
 # measured").  A point runs for minutes to hours, so these run 10-100 times less often.
 QUIET_DASK = {
     "distributed.worker.profile.enabled": False,

@@ -1,4 +1,4 @@
-"""HDF5 output after the H5MD layout (DESIGN §5), appended and flushed step by step.
+"""HDF5 output after the H5MD layout (docs/output.md), appended and flushed step by step.
 
 ::
 
@@ -30,19 +30,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import __version__
-from .h5repair import needs_repair, repaired_copy, superblock
+from .. import __version__
+from ..errors import DamagedFileError
+from .repair import needs_repair, repaired_copy, superblock
 
 PARTICLES = "particles/squirmers"
 SERIES = ("position", "image", "orientation", "velocity", "angular_velocity")
 CRC = "integrity/crc32"
 META_BLOCK = 2**20  # metadata aggregated at the front, so the tail of a file holds the newest steps' data
-
-
-class DamagedFileError(OSError):
-    """A file that cannot be read as a run: not an HDF5 file, an HDF5 file that is not a
-    squirm run, or a squirm run damaged beyond its complete steps.  The message names
-    the file and which of the three it is."""
 
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -302,7 +297,7 @@ def read(path: str | Path) -> dict:
 
 def box_of(d: dict):
     """The ``Box`` of a run read by ``read``."""
-    from .geometry import Box
+    from ..geometry import Box
 
     b = d["box"]
     return Box(float(b["edges"][0]), float(b["edges"][1]), tuple(s == "periodic" for s in b["boundary"]),

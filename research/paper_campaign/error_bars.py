@@ -31,62 +31,9 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from squirm.rheology import integrated_autocorrelation_time, steady_mean  # noqa: E402
-from squirm.viscosity import collect  # noqa: E402
-
-K = 4000  # surrogate series per calibration: the true error to 1/sqrt(2 K) = 1.1 %
-ITER_K = 1000  # per rescaling of the surrogate's tau
-
-
-def blocking(w: np.ndarray) -> list[dict]:
-    """Naive standard errors of block means, block length doubling while >= 8 blocks remain."""
-    out, b, size = [], np.asarray(w, dtype=float), 1
-    while len(b) >= 8:
-        m = len(b)
-        out.append({"block": size, "blocks": m, "stderr": float(np.sqrt(b.var(ddof=1) / m)),
-                    "rel_err_of_err": float(1 / np.sqrt(2 * (m - 1)))})
-        b = 0.5 * (b[0:m // 2 * 2:2] + b[1:m // 2 * 2:2])
-        size *= 2
-    return out
-
-
-def ar1(rng: np.random.Generator, phi: float, n: int, k: int) -> np.ndarray:
-    """``k`` stationary AR(1) series of ``n`` samples, unit innovations."""
-    e = rng.normal(size=(k, n))
-    x = np.empty((k, n))
-    x[:, 0] = e[:, 0] / np.sqrt(1 - phi**2)
-    for t in range(1, n):
-        x[:, t] = phi * x[:, t - 1] + e[:, t]
-    return x
-
-
-def _surrogate(tau: float, n: int, k: int, seed: int) -> tuple[np.ndarray, np.ndarray, float]:
-    phi = (2 * tau - 1) / (2 * tau + 1)
-    x = ar1(np.random.default_rng(seed), phi, n, k)
-    taus = np.array([integrated_autocorrelation_time(s) for s in x])
-    return x, taus, float(x.mean(axis=1).std(ddof=1))
-
-
-def calibration(tau_obs: float, n: int, seed: int = 0, rounds: int = 4) -> dict:
-    """The estimator against the truth on AR(1) surrogates of ``n`` samples whose estimated
-    ``tau_int`` matches the run's ``tau_obs`` (module docstring)."""
-    tau_obs = max(tau_obs, 0.5 + 1e-9)
-    tau, cap, resolved = tau_obs, n / 8, True
-    for i in range(rounds):
-        _, taus, _ = _surrogate(tau, n, ITER_K, seed + 1 + i)
-        tau = tau * tau_obs / taus.mean()
-        if tau > cap:
-            tau, resolved = cap, False
-            break
-    x, taus, true = _surrogate(tau, n, K, seed)
-    est = np.sqrt(2 * taus * x.var(axis=1, ddof=1) / n)
-    return {"tau_true": float(tau), "tau_estimated_mean": float(taus.mean()), "resolved": resolved,
-            "stderr_true_unit": true, "calibration": float(est.mean() / true),
-            "calibration_median": float(np.median(est) / true)}
-
+from squirm.rheology import K, blocking, calibration, steady_mean
+from squirm.studies.viscosity import collect
 
 def report(dirs: list[str]) -> dict:
     res = {"K": K, "runs": {}}

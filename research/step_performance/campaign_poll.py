@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from squirm.viscosity import _recorded, _written  # noqa: E402
+from squirm.studies.campaign import _recorded, _written  # noqa: E402
 
 POLL_S = 5.0  # run_campaign's default poll interval
 

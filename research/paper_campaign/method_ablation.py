@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from squirm.viscosity import collect, table  # noqa: E402
+from squirm.studies.viscosity import collect, table  # noqa: E402
 
 STARTS = (0.0, 1.0, 2.0, 4.0)  # window starts [time units] of the sensitivity rows
 COLORS = {"passive": ("C0", "C4"), "active": ("C2", "C8")}  # by kind, then seed parity

@@ -5,7 +5,7 @@ case on each setting, timed after a first solve (which carries the one-off
 symbolic analysis), and its error against
 
 * ``single``: the exact swimming speed of a centred squirmer in the biperiodic
-  unit box (DESIGN §2), and the exterior field against the dipole flow of DESIGN §1
+  unit box (docs/physics.md#exact-values), and the exterior field against the dipole flow of docs/physics.md#units-and-conventions
   on ``2R < r < 5R`` (relative L2 at the mesh vertices);
 * ``shear-disk``: a passive disk at the centre of the rheometer (walls at
   ``-/+ 1/2 e_x``, shear rate 1) rotates at ``omega = -gamma_dot / 2`` in the
@@ -28,16 +28,18 @@ from __future__ import annotations
 
 import csv
 import time
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
-from .geometry import Box, Particles
-from .scenes import Common, build_method
-from .squirmer import exact_exterior, reference_speed
-from .stepper import Simulation
+from ..errors import output_dir
+from ..geometry import Box, Particles
+from ..scenes import METHODS, Common, InputError, build_method, check_common, parse_floats
+from ..squirmer import exact_exterior, reference_speed
+from ..stepper import INTEGRATORS, Simulation
 
 CHANNEL = Box(1.0, 1.0, (True, False))
 SHEAR = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
@@ -230,3 +232,88 @@ def figure(rows: list[dict], path: Path, title: str, time_study: bool = False) -
     fig.savefig(path, dpi=130, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+@dataclass
+class Study:
+    """A checked ``squirm convergence`` command: the solves to make and how to report them."""
+
+    case: str
+    methods: list[str]
+    grids: list[int]
+    eps: list[float]
+    radius: float
+    dts: list[float] | None
+    integrators: list[str]
+    t_end: float
+    out: Path
+    jobs: list[tuple]
+    label: str
+
+
+def check_study(case: str, methods: str, grids: str, eps: str, radius: float, dts: str | None, integrators: str,
+                t_end: float, out: Path) -> Study:
+    """Every option of ``squirm convergence`` checked (``InputError`` naming the first bad one) and
+    the solves it asks for: the space study (methods x grids x eps) or, with ``dts``, the pair
+    trajectory's time study (integrators x dts, and the reference rk2 at ``min(dts) / 4``)."""
+    if case not in CASES:
+        raise InputError("--case", f"must be one of {', '.join(CASES)} (got {case!r})")
+    ms = [m.strip() for m in methods.split(",") if m.strip()]
+    if not ms or any(m not in METHODS for m in ms):
+        raise InputError("--methods", f"each must be one of {', '.join(METHODS)} (got {methods!r})")
+    gs = [int(g) for g in parse_floats(grids, "--grids")]
+    es = parse_floats(eps, "--eps")
+    with warnings.catch_warnings():  # coarse grids are the point of a convergence study
+        warnings.simplefilter("ignore")
+        for g in gs:
+            check_common(Common(grid=g, radius=radius))
+    for e in es:
+        check_common(Common(grid=100, eps=e), particles=False)  # only eps is checked
+    if dts is None:
+        output_dir(out)
+        return Study(case, ms, gs, es, radius, None, [], t_end, out, list(settings(ms, gs, es)), f"{case}: solves")
+    ds = parse_floats(dts, "--dts")
+    ints = [i.strip() for i in integrators.split(",") if i.strip()]
+    if not ints or any(i not in INTEGRATORS for i in ints):
+        raise InputError("--integrators", f"each must be one of {', '.join(INTEGRATORS)} (got {integrators!r})")
+    if case != "pair":
+        raise InputError("--dts", "the time study runs the pair trajectory: use --case pair")
+    if not t_end > 0 or any(t_end / d < 2 for d in ds):
+        raise InputError("--t-end", f"must hold at least 2 steps of every --dts (got {t_end:g})")
+    output_dir(out)
+    jobs = [(i, d) for i in ints for d in ds] + [("rk2", min(ds) / 4)]  # the reference
+    return Study(case, ms, gs, es, radius, ds, ints, t_end, out, jobs, "pair trajectories")
+
+
+@dataclass
+class StudyResult:
+    rows: list[dict]
+    columns: tuple[str, ...]
+    title: str
+    csv: Path
+    figure: Path
+
+
+def run_study(s: Study, advance=lambda: None) -> StudyResult:
+    """The solves of ``s`` (``advance()`` after each), their errors, ``convergence.csv`` and the
+    error-against-time figure in ``s.out``."""
+    rows = []
+    if s.dts is not None:
+        for i, d in s.jobs:
+            rows.append(time_point(i, d, s.t_end, s.grids[0], s.radius, s.methods[0]))
+            advance()
+        add_time_errors(rows)
+        cols = ("integrator", "dt", "steps", "error", "order", "time_per_step_s")
+        title = (f"pair trajectory to t = {s.t_end:g}, {s.methods[0]}, grid {s.grids[0]}, R = {s.radius:g} "
+                 f"(reference: rk2 at dt = {min(s.dts) / 4:g})")
+    else:
+        for m, g, e in s.jobs:
+            rows.append(space_point(s.case, m, g, e, s.radius))
+            advance()
+        add_errors(s.case, rows, s.radius)
+        cols = ("method", "element", "eps", "grid", "R_over_dx", "value", "reference", "rel_error", "order",
+                "time_per_step_s") + (("exterior_L2",) if s.case == "single" else ())
+        title = f"{s.case}: {CASES[s.case].label}, R = {s.radius:g} (reference: {rows[-1]['reference_kind']})"
+    csv_path = write_csv(rows, s.out / "convergence.csv")
+    fig = figure(rows, s.out / "convergence.png", title, time_study=s.dts is not None)
+    return StudyResult(rows, cols, title, csv_path, fig)

@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from squirm.io import read  # noqa: E402
 from squirm.rheology import integrated_autocorrelation_time  # noqa: E402
-from squirm.sweep import planned_steps  # noqa: E402
+from squirm.scenes import planned_steps  # noqa: E402
 
 
 def _mean_err(x: np.ndarray) -> tuple[float, float]:
@@ -63,7 +63,7 @@ def figure(directory: Path, res: dict, out: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from squirm.viscosity import collect, table
+    from squirm.studies.viscosity import collect, table
 
     (row,) = table(collect(directory))
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.3))
