@@ -92,3 +92,11 @@ def test_the_graph_sees_the_imports_it_checks():
     assert "scenes" in g["cli"] and "report" in g["cli"]
     assert "studies.sweep" in g["studies.campaign"] and "io.repair" in g["io.h5md"]
     assert "fem.solution" in g["fem.cutfem"]
+
+
+def test_every_import_names_a_module_of_the_package():
+    """A relative import left behind by a move (``from .contact`` in ``studies/``) fails only when
+    its function runs; here it fails at once."""
+    g = _graph()
+    missing = [(m, i) for m, imps in g.items() for i in imps if i not in g and i.split(".")[0] != "__version__"]
+    assert not missing, missing

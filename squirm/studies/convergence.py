@@ -165,7 +165,7 @@ def add_errors(case: str, rows: list[dict], R: float) -> list[dict]:
 
 def time_point(integrator: str, dt: float, t_end: float, grid: int, R: float, method: str = "cutfem") -> dict:
     """The pair trajectory to ``t_end``: final state and time per step."""
-    from .contact import Contacts
+    from ..contact import Contacts
 
     cs = CASES["pair"]
     c = Common(grid=grid, radius=R, method=method)
