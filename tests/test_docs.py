@@ -87,8 +87,9 @@ def test_the_checker_finds_a_broken_link_and_a_broken_anchor(tmp_path):
 
 
 def test_nothing_points_outside_the_repository():
+    outside = "../" + "shared"  # the workplace's folder beside a checkout, which a clone does not have
     hits = [f"{f.relative_to(ROOT)}" for f in CODE + PAGES[:2] + sorted((ROOT / "docs").glob("*.md"))
-            if "../shared" in f.read_text() and f.name != "test_docs.py"]
+            if outside in f.read_text()]
     assert not hits, hits
 
 
