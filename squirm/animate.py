@@ -13,9 +13,20 @@ from pathlib import Path
 import numpy as np
 
 from . import plot  # noqa: F401  (selects the Agg backend first)
+from .errors import InputError
 from .io import read
 
 FORMATS = (".mp4", ".gif")
+
+
+def check(out: Path, fps: int, every: int) -> None:
+    """The movie's options, or an ``InputError`` naming the first bad one."""
+    if Path(out).suffix not in FORMATS:
+        raise InputError("--out", f"must end in {' or '.join(FORMATS)} (got {Path(out).name!r})")
+    if not 1 <= fps <= 120:
+        raise InputError("--fps", f"must be in [1, 120] (got {fps})")
+    if every < 1:
+        raise InputError("--every", f"must be >= 1 (got {every})")
 
 
 def animate(path: str | Path, out: str | Path, fps: int = 10, every: int = 1,
@@ -33,7 +44,7 @@ def animate(path: str | Path, out: str | Path, fps: int = 10, every: int = 1,
     pos, ori = d["position"], d["orientation"]
     frames = list(range(0, len(pos["step"]), every))
     if not frames:
-        raise ValueError("the file holds no configuration")
+        raise InputError("FILE", "the file holds no configuration")
     R = float(d["radius"][0]) if len(d["radius"]) else 0.0
     Lx, Ly = d["box"]["edges"]
     fields = d["fields"].get("velocity")

@@ -1,11 +1,10 @@
-"""The ``squirm`` command line (typer).  It only parses, builds a scene and runs it."""
+"""The ``squirm`` command line (typer): each command parses its options, calls one library function
+and prints through ``report``; the shared options are ``options``'s (docs/usage.md)."""
 
 from __future__ import annotations
 
 import contextlib
 import contextvars
-import functools
-import inspect
 import signal
 import sys
 import warnings
@@ -14,21 +13,11 @@ from typing import Annotated, Optional
 
 import typer
 
-from . import __version__, report
-from .errors import DamagedFileError, DivergenceError, PlacementError, input_file
+from . import __version__, report, scenes
+from . import options as opt
+from .errors import DamagedFileError, DivergenceError, InputError, PlacementError, input_file
 from .report import err, out
-from .scenes import (
-    SCENE_DEFAULTS,
-    Common,
-    InputError,
-    output_path,
-    pair,
-    parse_pair,
-    rheometer,
-    single,
-    suspension,
-    wall,
-)
+from .scenes import Common
 
 try:  # typer >= 0.2x vendors click
     from typer._click import exceptions as _cx
@@ -39,103 +28,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   rich_markup_mode=None, help="Fictitious-domain FEM simulator of 2D Stokesian squirmers.")
 run_app = typer.Typer(rich_markup_mode=None)
 app.add_typer(run_app, name="run")
-
-# -- options every scene shares (one place: docs/usage.md) ---------------------------
-Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (docs/accuracy.md#choosing-the-grid---grid-auto). Paper: 350.")]
-Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol, rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin), in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|.")]
-Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
-Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
-Beta = Annotated[float, typer.Option("--beta", help="Second squirming mode [dimensionless]: slip alpha (sin(phi - theta) + beta sin 2(phi - theta)) e_phi; beta > 0 pullers, beta < 0 pushers, 0 the paper's neutral squirmers; in [-10, 10].")]
-Eps = Annotated[float, typer.Option(help="Penalty parameter eps of eq. (14) [dimensionless], in [1e-10, 1e-1], --method penalty only. Paper: 1e-3.")]
-MethodOpt = Annotated[str, typer.Option("--method", help="Squirming constraint: cutfem (fluid outside the disks, Nitsche; default), penalty (paper eq. 14) or lagrange (paper §4.2, multipliers + Uzawa).")]
-ElementOpt = Annotated[str, typer.Option("--element", help="Finite element: auto (p2 for cutfem, mini for penalty and lagrange), p2 (Taylor-Hood P2/P1), mini (P1+bubble/P1).")]
-Dt = Annotated[float, typer.Option(help="Time step [box length / velocity unit].")]
-Steps = Annotated[Optional[int], typer.Option(help="Number of time steps (ignored when --t-end is given).")]
-TEnd = Annotated[Optional[float], typer.Option("--t-end", help="Final time [time units]; steps = ceil(t_end / dt).")]
-Seed = Annotated[int, typer.Option(help="Random seed (recorded in the output).")]
-Out = Annotated[Path, typer.Option("--out", help="Output HDF5 file.")]
-Overwrite = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output file.")]
-Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bar and no summary.")]
-MeshOpt = Annotated[str, typer.Option("--mesh", help="Mesh pattern: diagonal (one diagonal per square, the paper's) or crisscross (four triangles per square).")]
-CutRule = Annotated[str, typer.Option("--cut-rule", help="Integration of cut elements: subcell (linear level set on sub-triangles) or indicator (disk indicator at the quadrature points).")]
-Subcells = Annotated[int, typer.Option(help="Sub-triangles per edge of a cut element for --cut-rule subcell.")]
-Solver = Annotated[str, typer.Option(help="Sparse direct solver: auto (pardiso if MKL loads, else superlu), pardiso, pardiso-mixed (single-precision factor, refined), pardiso-grid, pardiso-metis (the reference), superlu (SciPy); docs/performance.md#what-to-set.")]
-SaveFields = Annotated[int, typer.Option("--save-fields", help="Write velocity and pressure every N steps (0: never).")]
-
-
-IntegratorOpt = Annotated[str, typer.Option("--integrator", help="Time integrator: euler (paper eq. 21), ab2 (Adams-Bashforth 2, one solve per step) or rk2 (midpoint, two solves per step).")]
-FractionOpt = Annotated[Optional[float], typer.Option(help="Area fraction N pi R^2 / |box| instead of --n.")]
-InitOpt = Annotated[Optional[Path], typer.Option(help="CSV file, one particle per line: x,y,theta [box units, radians].")]
-PassiveOpt = Annotated[bool, typer.Option("--passive", help="Passive disks (alpha = 0).")]
-ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of options (keys as the option names, e.g. t-end = 8.0); the command line wins over it.")]
-ContactOpt = Annotated[str, typer.Option("--contact", help="Contact projection solver: osqp (QP) or uzawa (the paper's iteration).")]
-MarginOpt = Annotated[float, typer.Option("--margin", help="Contact margin h [box units]: the smallest gap between particles and to walls, in placement and in the contact projection (eq. 22). Default: the paper's, sqrt(2)/350 = 0.00404, whatever --grid is.")]
-Check = Annotated[bool, typer.Option("--check", help="Check every option and input file, build the scene, and stop before any work (no output file).")]
-
-# name -> (annotation, default); defaults may be overridden per scene
-COMMON_OPTIONS = {
-    "grid": (Grid, "auto"), "tol": (Tol, 0.01), "radius": (Radius, 0.05), "alpha": (Alpha, 1.0), "beta": (Beta, 0.0),
-    "eps": (Eps, 1e-3),
-    "method": (MethodOpt, "cutfem"), "element": (ElementOpt, "auto"), "dt": (Dt, 0.005), "steps": (Steps, 10),
-    "t_end": (TEnd, None), "seed": (Seed, 0), "out_path": (Out, None), "overwrite": (Overwrite, False),
-    "quiet": (Quiet, False), "mesh": (MeshOpt, "diagonal"), "cut_rule": (CutRule, "subcell"),
-    "subcells": (Subcells, 4), "solver": (Solver, "auto"), "save_fields": (SaveFields, 0),
-    "contact": (ContactOpt, "osqp"), "integrator": (IntegratorOpt, "euler"),
-    "margin": (MarginOpt, Common.margin), "check": (Check, False),
-}
-OUTPUT_KEYS = ("out_path", "overwrite", "quiet")
-_CHECK_ONLY = contextvars.ContextVar("check_only", default=False)
 _ARGV = contextvars.ContextVar("argv", default=None)  # the command line main() was given (provenance)
-
-
-def scene_command(name: str, exclusive: tuple = (), **defaults):
-    """Register ``squirm run NAME`` with the scene's own options plus every shared one.
-
-    The wrapped function receives ``common`` (a ``Common``) and the output options
-    ``out_path``, ``overwrite``, ``quiet`` besides its own parameters.  ``exclusive``:
-    pairs of options that may not both be given (on the command line or in --config).
-    """
-    def deco(fn):
-        own = [p for p in inspect.signature(fn, eval_str=True).parameters.values() if p.name not in ("common", *OUTPUT_KEYS)]
-        shared = []
-        for key, (ann, default) in COMMON_OPTIONS.items():
-            default = defaults.get(key, default)
-            if key == "out_path":
-                default = Path(f"outputs/{name}.h5")
-            shared.append(inspect.Parameter(key, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=ann))
-
-        @functools.wraps(fn)
-        def wrapper(ctx: typer.Context, **kw):
-            from typer._click.core import ParameterSource
-
-            cfg = kw.pop("config")
-            given = {k for k in kw if ctx.get_parameter_source(k) == ParameterSource.COMMANDLINE}
-            if cfg is not None:
-                from . import config
-
-                given |= config.apply(ctx, name, cfg, kw)
-            for a, b in exclusive:
-                if a in given and b in given:
-                    raise InputError(f"--{b.replace('_', '-')}", f"give --{a.replace('_', '-')} or "
-                                     f"--{b.replace('_', '-')}, not both")
-            out_kw = {k: kw.pop(k) for k in OUTPUT_KEYS}
-            token = _CHECK_ONLY.set(kw.pop("check"))
-            try:
-                common = Common(**{k: kw.pop(k) for k in list(kw) if k in COMMON_OPTIONS})
-                return fn(common=common, **out_kw, **kw)
-            finally:
-                _CHECK_ONLY.reset(token)
-
-        ctx_param = inspect.Parameter("ctx", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=typer.Context)
-        cfg = inspect.Parameter("config", inspect.Parameter.KEYWORD_ONLY, default=None, annotation=ConfigOpt)
-        wrapper.__signature__ = inspect.Signature([ctx_param] + own + shared + [cfg])
-        # typer (0.29.5 on) takes a parameter's annotation from get_type_hints first, and
-        # functools.wraps copied fn's plain ``out_path: Path``: the annotations must be the new ones
-        wrapper.__annotations__ = {p.name: p.annotation for p in wrapper.__signature__.parameters.values()}
-        return run_app.command(name)(wrapper)
-
-    return deco
-
 
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGTERM: 143}
 EXIT_DIVERGED = 3
@@ -159,8 +52,8 @@ def _diverged(e, path):
 def _execute(scene, out_path, overwrite, quiet):
     from .runner import run_scene
 
-    path = output_path(out_path, overwrite)
-    if _CHECK_ONLY.get():
+    path = scenes.output_path(out_path, overwrite)
+    if opt.CHECK_ONLY.get():
         if not quiet:
             out.print(f"ok: {scene.name}, {len(scene.particles)} particles, grid {scene.common.grid}, "
                       f"{scene.common.n_steps()} steps -> {path}", markup=False)
@@ -178,7 +71,7 @@ def run_group(
     resume: Annotated[Optional[Path], typer.Option("--resume", help="Continue the run in this HDF5 file from its last complete step, with the parameters stored in it (only --t-end / --steps may change).")] = None,
     t_end: Annotated[Optional[float], typer.Option("--t-end", help="With --resume: new final time [time units].")] = None,
     steps: Annotated[Optional[int], typer.Option("--steps", help="With --resume: new total number of steps.")] = None,
-    quiet: Quiet = False,
+    quiet: opt.Quiet = False,
 ):
     """Run a scene and write its trajectory to HDF5 (H5MD layout); --resume FILE continues one."""
     if ctx.invoked_subcommand is not None:
@@ -194,15 +87,14 @@ def run_group(
     if t_end is not None and steps is not None:
         raise InputError("--steps", "give --t-end or --steps, not both")
     try:
-        scene, res = runner.resume(resume, t_end, steps, quiet=quiet, console=err)
-    except DamagedFileError as e:
-        raise InputError("--resume", str(e)) from None
+        with _user_file("--resume"):
+            scene, res = runner.resume(resume, t_end, steps, quiet=quiet, console=err)
     except DivergenceError as e:
         _diverged(e, resume)
     _finish(scene, res, resume, quiet)
 
 
-@scene_command("single")
+@opt.scene_command(run_app, "single")
 def run_single(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
@@ -211,21 +103,21 @@ def run_single(
     boundary: Annotated[str, typer.Option(help="periodic (biperiodic box) or walls (closed box, no-slip).")] = "periodic",
 ):
     """One squirmer in the unit box (paper §6.2, Fig. 2)."""
-    pos = parse_pair(position, "--position") if position else None
-    _execute(single(common, pos, theta, boundary), out_path, overwrite, quiet)
+    pos = scenes.parse_pair(position, "--position") if position else None
+    _execute(scenes.single(common, pos, theta, boundary), out_path, overwrite, quiet)
 
 
-@scene_command("pair")
+@opt.scene_command(run_app, "pair")
 def run_pair(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
     distance: Annotated[float, typer.Option(help="Centre-to-centre distance D [radii]; squirmers at (0.5, 0.5 -/+ D R/2), theta = 0.")] = 3.0,
 ):
     """Two squirmers side by side in the biperiodic unit box (paper §6.2, Fig. 4)."""
-    _execute(pair(common, distance), out_path, overwrite, quiet)
+    _execute(scenes.pair(common, distance), out_path, overwrite, quiet)
 
 
-@scene_command("wall")
+@opt.scene_command(run_app, "wall")
 def run_wall(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
@@ -233,40 +125,40 @@ def run_wall(
     theta: Annotated[float, typer.Option(help="Orientation theta [radians]; 0 swims parallel to the wall.")] = 0.0,
 ):
     """One squirmer near a no-slip wall; walls at y = 0 and y = 1, periodic in x (paper §6.2, Fig. 3)."""
-    _execute(wall(common, distance, theta), out_path, overwrite, quiet)
+    _execute(scenes.wall(common, distance, theta), out_path, overwrite, quiet)
 
 
-@scene_command("suspension", **SCENE_DEFAULTS["suspension"])
+@opt.scene_command(run_app, "suspension", **scenes.SCENE_DEFAULTS["suspension"])
 def run_suspension(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
     n: Annotated[Optional[int], typer.Option("--n", help="Number of squirmers (paper: 100 dilute, 300 dense).")] = None,
-    fraction: FractionOpt = None,
-    init: InitOpt = None,
-    passive: PassiveOpt = False,
+    fraction: opt.FractionOpt = None,
+    init: opt.InitOpt = None,
+    passive: opt.PassiveOpt = False,
 ):
     """Random suspension in the biperiodic unit box (paper §6.3, Figs. 5-7); paper defaults grid 350, R 0.0195.
 
     The paper's §6.3 gives no radius, but 100 squirmers at 12 % and 300 at 36 % fix it:
     R = sqrt(0.36 / (300 pi)) = 0.0195 (the rheometer's R = 0.015 of §7 would give 7 % and 21 %).
     """
-    _execute(suspension(common, n, fraction, init, passive), out_path, overwrite, quiet)
+    _execute(scenes.suspension(common, n, fraction, init, passive), out_path, overwrite, quiet)
 
 
-@scene_command("rheometer", exclusive=(("phi", "alpha"),), **SCENE_DEFAULTS["rheometer"])
+@opt.scene_command(run_app, "rheometer", exclusive=(("phi", "alpha"),), **scenes.SCENE_DEFAULTS["rheometer"])
 def run_rheometer(
     common: Common,
     out_path: Path, overwrite: bool, quiet: bool,
     n: Annotated[Optional[int], typer.Option("--n", help="Number of particles (0: the empty channel; paper: 150, 300, 450).")] = None,
-    fraction: FractionOpt = None,
-    init: InitOpt = None,
-    passive: PassiveOpt = False,
+    fraction: opt.FractionOpt = None,
+    init: opt.InitOpt = None,
+    passive: opt.PassiveOpt = False,
     wall_speed: Annotated[Optional[float], typer.Option("--wall-speed", help="Wall speed S [velocity]: y = 0 at -S e_x, y = 1 at +S e_x (default 0.5).")] = None,
     shear_rate: Annotated[Optional[float], typer.Option("--shear-rate", help="Shear rate gamma_dot = 2 S / H [1/time] instead of --wall-speed.")] = None,
     phi: Annotated[Optional[float], typer.Option("--phi", help="Shear parameter Phi = 2 gamma_dot R / alpha (paper eq. 24); sets alpha.")] = None,
 ):
     """The 2D rheometer (paper §6.4): eta_app(t) from the wall reactions, eta_eff at the end."""
-    scene = rheometer(common, n, fraction, init, passive, wall_speed, shear_rate, phi)
+    scene = scenes.rheometer(common, n, fraction, init, passive, wall_speed, shear_rate, phi)
     _execute(scene, out_path, overwrite, quiet)
 
 
@@ -279,9 +171,9 @@ def viscosity_cmd(
     beta: Annotated[str, typer.Option("--beta", help="Second squirming mode of the active runs, comma separated (a sweep axis; one passive run serves them all): > 0 pullers, < 0 pushers, 0 neutral (the paper's), each in [-10, 10].")] = "0",
     t_end: Annotated[float, typer.Option("--t-end", help="Final time of each run [time units].")] = 8.0,
     dt: Annotated[float, typer.Option(help="Time step [time units]; with the default ab2, 0.01 is as accurate in the trajectories as Euler at 0.005 (docs/campaigns.md#the-time-step-of-a-campaign). The paper: Euler (eq. 21), no time step stated.")] = 0.01,
-    integrator: IntegratorOpt = "ab2",
-    grid: Grid = "auto", tol: Tol = 0.01, margin: MarginOpt = Common.margin,
-    radius: Radius = 0.015, method: MethodOpt = "cutfem", element: ElementOpt = "auto",
+    integrator: opt.IntegratorOpt = "ab2",
+    grid: opt.Grid = "auto", tol: opt.Tol = 0.01, margin: opt.MarginOpt = Common.margin,
+    radius: opt.Radius = 0.015, method: opt.MethodOpt = "cutfem", element: opt.ElementOpt = "auto",
     shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
     workers: Annotated[Optional[int], typer.Option(help="Dask LocalCluster worker processes, one run each at a time, the cores shared out (default: one per core).")] = None,
     scheduler: Annotated[Optional[str], typer.Option(help="Address of a running Dask scheduler (tcp://host:8786) instead of a LocalCluster. Its workers keep their own environment and Dask config: set MALLOC_ARENA_MAX=1 there (docs/performance.md#what-to-set).")] = None,
@@ -319,6 +211,15 @@ def viscosity_cmd(
 
 
 @contextlib.contextmanager
+def _user_file(option: str):
+    """A damaged or foreign run file read here is an error of ``option`` (one line, exit 2)."""
+    try:
+        yield
+    except DamagedFileError as e:
+        raise InputError(option, str(e)) from None
+
+
+@contextlib.contextmanager
 def _ensemble_interrupts(out_dir: Path, command: str):
     """SIGTERM (and SIGINT) of a sweep or campaign: its workers are stopped, every run file keeps
     its complete steps, and one line says how to continue; exit 143 (130)."""
@@ -343,7 +244,7 @@ def convergence_cmd(
     methods: Annotated[str, typer.Option(help="Methods, comma separated: cutfem, penalty, lagrange.")] = "cutfem,penalty,lagrange",
     grids: Annotated[str, typer.Option(help="Cells per unit length, comma separated (the space study).")] = "40,80,160",
     eps: Annotated[str, typer.Option("--eps", help="Penalty parameters eps [dimensionless], comma separated (penalty only).")] = "1e-2,1e-3,1e-4",
-    radius: Radius = 0.05,
+    radius: opt.Radius = 0.05,
     dts: Annotated[Optional[str], typer.Option(help="Time steps [time units], comma separated: instead of the space study, the pair trajectory's error in dt on the first grid.")] = None,
     integrators: Annotated[str, typer.Option(help="With --dts: integrators, comma separated (euler, ab2, rk2).")] = "euler,ab2,rk2",
     t_end: Annotated[float, typer.Option("--t-end", help="With --dts: final time of the pair trajectory [time units].")] = 0.2,
@@ -368,20 +269,10 @@ def plot_cmd(
     fmt: Annotated[str, typer.Option("--format", help="png or pdf.")] = "png",
 ):
     """Draw figures of a run (PNG by default)."""
-    from .plot import KINDS, plot_file
+    from .plot import plot_file
 
-    input_file(file, "FILE")
-    if kind not in KINDS:
-        raise InputError("--kind", f"must be one of {', '.join(KINDS)} (got {kind!r})")
-    if fmt not in ("png", "pdf"):
-        raise InputError("--format", f"must be png or pdf (got {fmt!r})")
-
-    try:
-        made = plot_file(file, kind, out_dir, step, fmt)
-    except DamagedFileError as e:
-        raise InputError("FILE", str(e)) from None
-    except ValueError as e:
-        raise InputError("--kind", str(e)) from None
+    with _user_file("FILE"):
+        made = plot_file(input_file(file, "FILE"), kind, out_dir, step, fmt)
     for p in made:
         out.print(str(p), markup=False)
 
@@ -392,30 +283,19 @@ def animate_cmd(
     out_path: Annotated[Path, typer.Option("--out", help="movie.mp4 (ffmpeg from imageio-ffmpeg) or movie.gif (Pillow).")] = Path("outputs/movie.mp4"),
     fps: Annotated[int, typer.Option(help="Frames per second [1/s of movie].")] = 10,
     every: Annotated[int, typer.Option(help="Use every N-th configuration as a frame.")] = 1,
-    overwrite: Overwrite = False,
+    overwrite: opt.Overwrite = False,
 ):
     """A movie of the particles at every configuration (with the field where it was saved)."""
-    from .animate import FORMATS, animate
-
-    input_file(file, "FILE")
-    if out_path.suffix not in FORMATS:
-        raise InputError("--out", f"must end in {' or '.join(FORMATS)} (got {out_path.name!r})")
-    if not 1 <= fps <= 120:
-        raise InputError("--fps", f"must be in [1, 120] (got {fps})")
-    if every < 1:
-        raise InputError("--every", f"must be >= 1 (got {every})")
-    output_path(out_path, overwrite)
+    from .animate import animate, check
     from .io import read
 
-    try:
+    input_file(file, "FILE")
+    check(out_path, fps, every)
+    scenes.output_path(out_path, overwrite)
+    with _user_file("FILE"):
         d = read(file)  # before the progress bar: a bad file is one line
-    except DamagedFileError as e:
-        raise InputError("FILE", str(e)) from None
     with report.counter("frames", None) as advance:
-        try:
-            n = animate(file, out_path, fps, every, lambda i, total: advance(i + 1, total), d)
-        except ValueError as e:
-            raise InputError("FILE", str(e)) from None
+        n = animate(file, out_path, fps, every, lambda i, total: advance(i + 1, total), d)
     out.print(f"{out_path} ({n} frames)", markup=False)
 
 
@@ -428,15 +308,11 @@ def sweep_cmd(
     retry_failed: Annotated[bool, typer.Option("--retry-failed", help="Run the points recorded as failed again.")] = False,
 ):
     """Run every point of a sweep on Dask; a rerun skips what is done and resumes what is not."""
-    from .studies.sweep import load_spec, run_sweep
+    from .studies.sweep import check_options, load_spec, run_sweep
 
     _, points = load_spec(spec)
     _check_points(spec, points)
-    if workers is not None and not 1 <= workers <= 256:
-        raise InputError("--workers", f"must be in [1, 256] (got {workers})")
-    out_dir = out_dir or Path("outputs") / spec.stem
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError("--out", f"{out_dir} is not a directory")
+    out_dir = check_options(spec, workers, out_dir)
     with report.sweep_bar(len(points)) as progress, _ensemble_interrupts(out_dir, "squirm sweep"):
         m = run_sweep(points, out_dir, scheduler, workers, retry_failed, progress)
     rows = list(m.rows.values())
@@ -467,10 +343,8 @@ def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")]):
     """Parameters, number of steps, time span, min gap, contacts and eta_eff of a run file."""
     from .io import read
 
-    try:
+    with _user_file("FILE"):
         d = read(input_file(file, "FILE"))
-    except DamagedFileError as e:
-        raise InputError("FILE", str(e)) from None
     report.print_summary([(k, v.replace("FILE", str(file))) for k, v in report.info_rows(d)], f"squirm info {file}")
 
 
@@ -498,10 +372,7 @@ def main(argv: list[str] | None = None) -> int:
             args.insert(1, scene_of(Path(args[i + 1])))
         _ARGV.set(args)
         rc = app(args=args, prog_name="squirm", standalone_mode=False)
-    except InputError as e:
-        err.print(f"squirm: error: {e}", markup=False, highlight=False, soft_wrap=True)
-        return 2
-    except (DamagedFileError, PlacementError) as e:  # a user's file, wherever it was read
+    except (InputError, DamagedFileError, PlacementError) as e:  # bad input, or a user's file wherever it was read
         err.print(f"squirm: error: {e}", markup=False, highlight=False, soft_wrap=True)
         return 2
     except _cx.NoArgsIsHelpError as e:

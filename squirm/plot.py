@@ -12,10 +12,11 @@ import matplotlib.tri as mtri  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
-from .errors import index_in, output_dir  # noqa: E402
+from .errors import InputError, index_in, output_dir  # noqa: E402
 from .io import read  # noqa: E402
 
 KINDS = ("field", "snapshot", "trajectories", "eta", "all")
+FORMATS = ("png", "pdf")
 
 
 def _caption(d: dict) -> str:
@@ -145,17 +146,23 @@ def plot_file(path: str | Path, kind: str = "all", out: str | Path | None = None
               fmt: str = "png") -> list[Path]:
     """The figures ``kind`` of the run file ``path`` in ``out`` (default: beside it); ``step`` indexes
     the field snapshots or configurations (an ``InputError`` of ``--step`` outside them)."""
+    if kind not in KINDS:
+        raise InputError("--kind", f"must be one of {', '.join(KINDS)} (got {kind!r})")
+    if fmt not in FORMATS:
+        raise InputError("--format", f"must be {' or '.join(FORMATS)} (got {fmt!r})")
     d = read(path)
     out = output_dir(Path(out) if out is not None else Path(path).parent)
     if kind in ("field", "all") and "velocity" in d["fields"]:
         index_in(step, len(d["fields"]["velocity"]["step"]), "--step", "field snapshots")
     if kind in ("snapshot", "all"):
         index_in(step, len(d["position"]["step"]), "--step", "configurations")
+    if kind == "eta" and "eta_app" not in d["observables"]:
+        raise InputError("--kind", "no eta_app in this file (a rheometer run writes it)")
     made = []
     if kind in ("field", "all") and "velocity" in d["fields"]:
         made.append(field(d, out, step, fmt))
     elif kind == "field":
-        raise ValueError("no field snapshots in this file (run with --save-fields N)")
+        raise InputError("--kind", "no field snapshots in this file (run with --save-fields N)")
     if kind in ("snapshot", "all"):
         made.append(snapshot(d, out, step, fmt))
     if kind in ("trajectories", "all"):

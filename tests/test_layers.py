@@ -19,6 +19,7 @@ LAYERS = [
     ("runner", "plot", "animate"),
     ("studies",),
     ("report",),
+    ("options",),
     ("cli", "__main__"),
 ]
 LAYER = {name: k for k, names in enumerate(LAYERS) for name in names}

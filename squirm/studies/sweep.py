@@ -117,6 +117,17 @@ def load_spec(path: Path) -> tuple[str, list[Point]]:
     return scene, points
 
 
+def check_options(spec: Path, workers: int | None, out: Path | None) -> Path:
+    """``--workers`` and ``--out`` of ``squirm sweep SPEC`` checked; returns the output directory
+    (default ``outputs/<spec name>``)."""
+    if workers is not None and not 1 <= workers <= 256:
+        raise InputError("--workers", f"must be in [1, 256] (got {workers})")
+    out = out or Path("outputs") / Path(spec).stem
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out} is not a directory")
+    return out
+
+
 def file_state(path: Path) -> str:
     """``done`` (every planned step is in the file), ``partial`` or ``missing``."""
     from ..io import DamagedFileError, read
