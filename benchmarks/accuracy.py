@@ -1,4 +1,4 @@
-"""Accuracy of the methods on the cases of the accuracy issue (JSON on stdout).
+"""Accuracy of the methods on isolated squirmers, pairs, walls and a disk in shear (JSON on stdout; docs/accuracy.md).
 
 Cases (alpha = 1, unit box):
 
@@ -21,13 +21,11 @@ Usage: ``python benchmarks/accuracy.py --R 0.015 --grids 175,263,350 --methods c
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
 import numpy as np
+from _common import emit, parser
 
-from squirm import __version__
 from squirm.geometry import Box, Particles
 from squirm.scenes import PAPER_MARGIN, Common, build_method
 from squirm.squirmer import reference_speed
@@ -70,7 +68,7 @@ def measure(method, grid, R, names, margin=PAPER_MARGIN):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = parser(__doc__)
     ap.add_argument("--R", type=float, default=0.05)
     ap.add_argument("--grids", default="50,100,200")
     ap.add_argument("--methods", default="cutfem")
@@ -80,8 +78,7 @@ def main():
     names = a.cases.split(",")
     grids = [int(g) for g in a.grids.split(",")]
     exact = reference_speed(a.R, 1.0, "periodic")
-    result = {"benchmark": "accuracy", "version": __version__, "R": a.R, "margin": a.margin, "exact_speed": exact,
-              "methods": {}}
+    result = {"R": a.R, "margin": a.margin, "exact_speed": exact, "methods": {}}
     for method in a.methods.split(","):
         table = {g: measure(method, g, a.R, names, a.margin) for g in grids}
         rows = {}
@@ -104,7 +101,7 @@ def main():
                 row["rel_error"] = [float((v - ref) / scale) for v in vals]
             rows[name] = row
         result["methods"][method] = rows
-    print(json.dumps(result, indent=1))
+    emit("accuracy", **result)
 
 
 if __name__ == "__main__":

@@ -24,19 +24,18 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
 import numpy as np
+from _common import emit, parser
 
-from squirm import __version__
 from squirm.stepper import min_gap
 from squirm.studies.accuracy import BOX, DEFAULT, errors, method, nearest_gaps, random_config, stepped_configs
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = parser(__doc__)
     ap.add_argument("--R", type=float, default=0.05)
     ap.add_argument("--n", type=int, default=38, help="disks per configuration (38 of R = 0.05: 30 %%)")
     ap.add_argument("--margin", type=float, default=np.sqrt(2) / 100, help="smallest gap at placement and contact")
@@ -92,8 +91,7 @@ def main():
                            "configs_with_negative_eigenvalues": sum(e.get("negative_eigenvalues", 0) > 0 for e in es),
                            "configs_with_negative_eigenvalues_at_half_gamma_N":
                                sum(e.get("negative_eigenvalues_at_half_gamma_N", 0) > 0 for e in es)}
-    print(json.dumps({"benchmark": "dense_accuracy", "version": __version__, "R": a.R, "margin": a.margin,
-                      "gamma": gamma, "ref_gamma": ref_gamma, "configs": rows, "summary": summary}, indent=1))
+    emit("dense_accuracy", R=a.R, margin=a.margin, gamma=gamma, ref_gamma=ref_gamma, configs=rows, summary=summary)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,9 @@ Usage: ``python benchmarks/smoothness.py [--grid 100] [--R 0.05] [--methods pena
 
 from __future__ import annotations
 
-import argparse
-import json
-
 import numpy as np
+from _common import emit, parser
 
-from squirm import __version__
 from squirm.geometry import Box, Particles
 from squirm.scenes import Common, build_method
 
@@ -35,7 +32,7 @@ def sweep(grid, R, method, rule, mesh, direction):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = parser(__doc__)
     ap.add_argument("--grid", type=int, default=100)
     ap.add_argument("--R", type=float, default=0.05)
     ap.add_argument("--methods", default="penalty")
@@ -45,7 +42,7 @@ def main():
     a = ap.parse_args()
     direction = [float(s) for s in a.direction.split(",")]
     rows = [sweep(a.grid, a.R, m, r, a.mesh, direction) for m in a.methods.split(",") for r in a.rules.split(",")]
-    print(json.dumps({"benchmark": "smoothness", "version": __version__, "rows": rows}, indent=1))
+    emit("smoothness", rows=rows)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,11 @@
-"""Per-step cost of the penalty method for one particle, split by phase (JSON on stdout).
+"""The cost of one time step, split by phase, with peak memory (JSON on stdout); the table of
+docs/performance.md is ``--accuracy-per-second``.
 
-For each grid: the particle term (quadrature + local matrices + condensation +
+``--accuracy-per-second``: the 30 % rheometer (450 disks of R = 0.015) and the biperiodic
+suspension at grid auto with each solver path, each row in its own process, the median of
+``--repeat`` full steps (fluid solve, contacts, HDF5 output) after a warm-up step.
+
+Without options, the penalty method for one particle: for each grid, the particle term (quadrature + local matrices + condensation +
 scatter into the fixed pattern), the factorisation, the solve, the velocities, the
 HDF5 output, and -- measured in the same run -- a full re-assembly of the whole
 system with ``skfem.asm`` (viscous + divergence + the penalty form over every
@@ -12,9 +17,8 @@ runs suspensions instead (random placement, seed 0; each row in its own process,
 its peak memory is its own) and reports the median full step after a warm-up step
 (fluid solve split as the method reports it, contact projection, HDF5 output), and
 with ``--naive`` the naive baseline's step in the same process as a ratio, with the
-particle velocities of both paths compared.  ``--accuracy-per-second``
-runs the accuracy-per-second issue's table (``accuracy_per_second``).  ``--issue`` runs the performance
-issue's whole table: N = 1, 150, 300, 450 at grid 350; grids 100, 200, 350, 500 at
+particle velocities of both paths compared.  ``--issue`` runs the scaling table of
+research/step_performance: N = 1, 150, 300, 450 at grid 350; grids 100, 200, 350, 500 at
 N = 150 (the baseline at grid 200); the contact QP alone against N; fitted exponents.
 """
 
@@ -28,9 +32,9 @@ import time
 
 import numpy as np
 import skfem
+from _common import emit, parser
 from skfem.helpers import ddot, div, sym_grad
 
-from squirm import __version__
 from squirm.fem.fluid import FluidOperator
 from squirm.fem.mesh import structured_mesh
 from squirm.fem.penalty import PenaltyMethod
@@ -242,9 +246,9 @@ def _scene_subprocess(args: str, env_threads: int | None = None) -> dict:
 
 
 def accuracy_per_second(repeat: int) -> dict:
-    """The accuracy-per-second issue's table: the 30 % rheometer (450 disks, R = 0.015) at the
+    """The table of docs/performance.md: the 30 % rheometer (450 disks, R = 0.015) at the
     defaults (``--grid auto``, ``--solver pardiso``: METIS on the vertex graph, one substitution)
-    against the issue's baseline (grid 350, PARDISO's METIS order and matching every step), the
+    against the baseline (grid 350, PARDISO's METIS order and matching every step), the
     reference solve on the default grid (``pardiso-metis``) and the previous session's grid-line
     order (``pardiso-grid``), in the same run; the biperiodic suspension as a second row; the
     particle velocities of each fast path against the reference on the same configuration; two
@@ -344,7 +348,7 @@ def _row_subprocess(grid, n, method, R, repeat, naive, cache: str | None = None)
 
 
 def issue_table(a) -> dict:
-    """The performance issue's table: N = 1..450 at grid 350, grids 100..500 at N = 150, the
+    """The scaling table: N = 1..450 at grid 350, grids 100..500 at N = 150, the
     naive baseline at grid 200, the contact QP against N, fitted exponents."""
     rows_n = [_row_subprocess(350, n, a.method, a.radius, a.repeat, False, a.cache) for n in (1, 150, 300, 450)]
     rows_g = [_row_subprocess(g, 150, a.method, a.radius, a.repeat, g == 200, a.cache) for g in (100, 200, 500)]
@@ -361,19 +365,19 @@ def issue_table(a) -> dict:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = parser(__doc__)
     ap.add_argument("--grids", default="100,200,350")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n", default="", help="particle counts: suspension mode")
     ap.add_argument("--method", default="cutfem")
     ap.add_argument("--radius", type=float, default=0.015)
     ap.add_argument("--naive", action="store_true", help="suspension mode: also the naive baseline")
-    ap.add_argument("--issue", action="store_true", help="the performance issue's whole table")
+    ap.add_argument("--issue", action="store_true", help="the scaling table: N and grid at grid 350 / N = 150, the contact QP alone, fitted exponents")
     ap.add_argument("--cache", default=None, help="directory keeping finished suspension rows (resume)")
     ap.add_argument("--row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--accuracy-per-second", action="store_true",
-                    help="the accuracy-per-second issue's table (docs/accuracy.md#choosing-the-grid---grid-auto)")
+                    help="the rheometer and suspension at grid auto, per solver path (docs/performance.md)")
     a = ap.parse_args()
     if a.scene_row:
         sc, g, solver, rep = a.scene_row.split(",")
@@ -383,21 +387,20 @@ def main():
         g, n, meth, R, rep, nv = a.row.split(",")
         print(json.dumps(bench_suspension(int(g), int(n), meth, float(R), int(rep), bool(int(nv)))))
         return
-    meta = {"version": __version__, "date": time.strftime("%Y-%m-%d"), "cores": os.cpu_count(),
-            "memory_GB": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30}
+    meta = {"cores": os.cpu_count(), "memory_GB": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30}
     if a.accuracy_per_second:
-        print(json.dumps({"benchmark": "accuracy_per_second", **meta, **accuracy_per_second(a.repeat)}, indent=1))
+        emit("accuracy_per_second", **meta, **accuracy_per_second(a.repeat))
         return
     if a.issue:
-        print(json.dumps({"benchmark": "step_issue", **meta, **issue_table(a)}, indent=1))
+        emit("step_issue", **meta, **issue_table(a))
         return
     if a.n:
         rows = [_row_subprocess(int(g), int(n), a.method, a.radius, a.repeat, a.naive, a.cache)
                 for g in a.grids.split(",") for n in a.n.split(",")]
-        print(json.dumps({"benchmark": "step_suspension", **meta, "rows": rows}, indent=1))
+        emit("step_suspension", **meta, rows=rows)
         return
     rows = [bench(int(g), a.repeat) for g in a.grids.split(",")]
-    print(json.dumps({"benchmark": "step", **meta, "rows": rows}, indent=1))
+    emit("step", **meta, rows=rows)
 
 
 if __name__ == "__main__":
