@@ -5,9 +5,9 @@ docs/performance.md is ``--accuracy-per-second``.
 suspension at grid auto with each solver path, each row in its own process, the median of
 ``--repeat`` full steps (fluid solve, contacts, HDF5 output) after a warm-up step.
 
-Without options, the penalty method for one particle: for each grid, the particle term (quadrature + local matrices + condensation +
-scatter into the fixed pattern), the factorisation, the solve, the velocities, the
-HDF5 output, and -- measured in the same run -- a full re-assembly of the whole
+Without options, the penalty method for one particle: for each grid, the particle term
+(quadrature + local matrices + condensation + scatter into the fixed pattern), the factorisation,
+the solve, the velocities, the HDF5 output, and -- measured in the same run -- a full re-assembly of the whole
 system with ``skfem.asm`` (viscous + divergence + the penalty form over every
 element with the disk indicator as coefficient), the baseline the fixed-pattern
 update replaces.  Usage: ``python benchmarks/step.py [--grids 100,200,350] [--repeat 3]``.
@@ -238,7 +238,7 @@ def _scene_subprocess(args: str, env_threads: int | None = None) -> dict:
 
     env = dict(os.environ)
     if env_threads:
-        env.update(OMP_NUM_THREADS=str(env_threads), MKL_NUM_THREADS=str(env_threads), NUMBA_NUM_THREADS=str(env_threads))
+        env.update({k: str(env_threads) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")})
     r = subprocess.run([sys.executable, __file__, "--scene-row", args], capture_output=True, text=True, env=env)
     if r.returncode:
         raise SystemExit(f"row {args} failed:\n{r.stderr}")
@@ -283,7 +283,8 @@ def accuracy_per_second(repeat: int) -> dict:
     cmd = [sys.executable, __file__, "--scene-row", f"rheometer,auto,pardiso,{repeat}"]
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
     t0 = time.perf_counter()
-    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env) for _ in range(2)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+             for _ in range(2)]
     outs = [json.loads(p.communicate()[0]) for p in procs]
     res["two_one_thread_runs"] = {"step_s": [o["step_s"] for o in outs], "wall_s": time.perf_counter() - t0}
     one = rows["new_default"]["step_s"]
@@ -372,7 +373,8 @@ def main():
     ap.add_argument("--method", default="cutfem")
     ap.add_argument("--radius", type=float, default=0.015)
     ap.add_argument("--naive", action="store_true", help="suspension mode: also the naive baseline")
-    ap.add_argument("--issue", action="store_true", help="the scaling table: N and grid at grid 350 / N = 150, the contact QP alone, fitted exponents")
+    ap.add_argument("--issue", action="store_true",
+                    help="the scaling table: N and grid at grid 350 / N = 150, the contact QP alone, fitted exponents")
     ap.add_argument("--cache", default=None, help="directory keeping finished suspension rows (resume)")
     ap.add_argument("--row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)

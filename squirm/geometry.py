@@ -86,7 +86,8 @@ class Particles:
         return self.alpha != 0.0
 
     def copy(self) -> Particles:
-        return Particles(self.x.copy(), self.theta.copy(), self.alpha.copy(), self.R, self.image.copy(), self.beta.copy())
+        return Particles(self.x.copy(), self.theta.copy(), self.alpha.copy(), self.R, self.image.copy(),
+                         self.beta.copy())
 
     def unwrapped(self, box: Box) -> np.ndarray:
         return self.x + self.image * box.lengths

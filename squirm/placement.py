@@ -50,7 +50,8 @@ def read_init(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         text = path.read_bytes().decode("utf-8-sig")
     except UnicodeDecodeError as e:
-        raise PlacementError(f"{path}: not a text file (byte {e.start} is not UTF-8); expected lines x,y,theta") from None
+        raise PlacementError(f"{path}: not a text file (byte {e.start} is not UTF-8); "
+                             "expected lines x,y,theta") from None
     except OSError as e:
         raise PlacementError(f"{path}: cannot be read ({e.strerror})") from None
     rows = []
@@ -71,7 +72,8 @@ def read_init(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             if sep is not None:
                 raise PlacementError(f"{where}: columns separated by {sep!r}; separate x,y,theta by commas")
         if len(parts) != 3:
-            raise PlacementError(f"{where}: {len(parts)} column{'s' if len(parts) != 1 else ''}, expected 3 (x,y,theta)")
+            s = "s" if len(parts) != 1 else ""
+            raise PlacementError(f"{where}: {len(parts)} column{s}, expected 3 (x,y,theta)")
         for name, p, v in zip(("x", "y", "theta"), parts, numbers):
             if v is None:
                 raise PlacementError(f"{where}: {name} = {p!r} is not a number")

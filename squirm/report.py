@@ -76,7 +76,8 @@ def single_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
             rows.append(("exact speed in this box", f"{ref:.6g}  (body-fitted FEM, docs/physics.md)"))
             rows.append(("error against exact", f"{(speed - ref) / ref:+.2%}"))
         else:
-            rows.append(("error against alpha/2", f"{(speed - U) / U:+.2%}  (unbounded-fluid value; box corrections not tabulated)"))
+            rows.append(("error against alpha/2",
+                         f"{(speed - U) / U:+.2%}  (unbounded-fluid value; box corrections not tabulated)"))
     if c.method == "penalty":
         rows.append(("constraint error int_B |D(u-u_theta)|^2", f"{float(r0['constraint_error'].sum()):.3e}"))
     rows.append(("relative residual of the solve", f"{r0['residual']:.1e}"))
@@ -92,7 +93,8 @@ def interaction_summary(scene: Scene, result: RunResult) -> list[tuple[str, str]
     gaps = [r["min_gap"] for r in result.records] + [result.min_gap_final]
     rows = [("R/dx (cells per radius)", f"{scene.common.radius / result.dx:.2f}")]
     if scene.common.beta:
-        rows.append(("beta (second mode)", f"{scene.common.beta:+g} ({'puller' if scene.common.beta > 0 else 'pusher'})"))
+        kind = "puller" if scene.common.beta > 0 else "pusher"
+        rows.append(("beta (second mode)", f"{scene.common.beta:+g} ({kind})"))
     for i in range(len(th0)):
         vx, vy = (float(c) for c in r0["v"][i])
         note = "  (vy < 0: towards the wall)" if scene.name == "wall" else ""
@@ -154,7 +156,8 @@ def summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
 # -- squirm info --------------------------------------------------------------------------------
 
 SHOWN = ("scene", "method", "element_used", "grid", "radius", "alpha", "eps", "dt", "integrator", "steps", "t_end",
-         "seed", "beta", "n_particles", "area_fraction", "passive", "wall_speed", "shear_rate", "phi", "distance", "margin", "grid_auto", "h",
+         "seed", "beta", "n_particles", "area_fraction", "passive", "wall_speed", "shear_rate", "phi", "distance",
+         "margin", "grid_auto", "h",
          "n_dof", "solver_backend", "code_version")
 
 
@@ -164,14 +167,16 @@ def info_rows(d: dict) -> list[tuple[str, str]]:
     rows = [(k, str(p[k])) for k in SHOWN if k in p and p[k] != "none"]
     K = d["complete_steps"]
     planned = planned_steps(p, default=K)
-    rows.append(("complete steps", f"{K} of {planned}" + ("  (damaged entries after them were dropped)" if d["damaged"] else "")))
+    dropped = "  (damaged entries after them were dropped)" if d["damaged"] else ""
+    rows.append(("complete steps", f"{K} of {planned}{dropped}"))
     if K:
         t = d["velocity"]["time"]
         rows.append(("time span", f"{t[0]:.6g} .. {t[-1] + float(p['dt']):.6g}"))
     obs = d["observables"]
     if "min_gap" in obs and K:
         g = obs["min_gap"]["value"]
-        rows.append(("smallest gap over the run (margin)", f"{np.min(g):.4g} ({float(p.get('margin', p.get('h', np.nan))):.4g})"))
+        margin = float(p.get("margin", p.get("h", np.nan)))
+        rows.append(("smallest gap over the run (margin)", f"{np.min(g):.4g} ({margin:.4g})"))
     if "active_contacts" in obs and K:
         a = obs["active_contacts"]["value"]
         rows.append(("contact-active steps", f"{int((a > 0).sum())} of {K} (at most {int(a.max())} active)"))
@@ -179,7 +184,8 @@ def info_rows(d: dict) -> list[tuple[str, str]]:
         st = obs["step_time"]["value"]
         rows.append(("time per step (median)", f"{np.median(st[1:] if K > 1 else st):.3f} s"))
     if "eta_app" in obs and K:
-        rows.append(("eta_eff (steady window by MSER-5, correlated error)", describe_steady(steady_mean(obs["eta_app"]["value"]))))
+        rows.append(("eta_eff (steady window by MSER-5, correlated error)",
+                     describe_steady(steady_mean(obs["eta_app"]["value"]))))
     if d["fields"]:
         rows.append(("field snapshots", ", ".join(f"{k}: {len(v['step'])}" for k, v in d["fields"].items())))
     if K < planned:
@@ -221,8 +227,11 @@ def viscosity_status(directory: Path, runs: list) -> None:
                 "whole run (paper)"):
         t.add_column(col)
     for r in V.status_rows(runs):
-        t.add_row(r["id"], str(r["n"]), f"{r['steps']} of {r['planned']}" + ("" if r["steps"] >= r["planned"] else " *"),
-                  f"{r['t']:.3g}", f"{r['eta']:.4f} +/- {r['err']:.2g}", f"from step {r['start']} ({r['samples']} samples)" + (" drifting?" if r["drifting"] else ""),
+        star = "" if r["steps"] >= r["planned"] else " *"
+        drifting = " drifting?" if r["drifting"] else ""
+        t.add_row(r["id"], str(r["n"]), f"{r['steps']} of {r['planned']}{star}",
+                  f"{r['t']:.3g}", f"{r['eta']:.4f} +/- {r['err']:.2g}",
+                  f"from step {r['start']} ({r['samples']} samples){drifting}",
                   f"{r['tau_int']:.1f}", f"{r['eta_late']:.4f}", f"{r['eta_whole']:.4f}")
     print_wide(t)
     rows = V.table(runs)

@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-# |relative error| at R/dx = 2.5, 3, 3.5, 4, 5, 5.5, 6, 7.5, measured 2026-12-16 (docs/accuracy.md#choosing-the-grid---grid-auto): `python benchmarks/accuracy.py --R 0.05 --margin 0.0135 --grids 50,60,70,80,100,110,120,150,200,300`
+# |relative error| at R/dx = 2.5, 3, 3.5, 4, 5, 5.5, 6, 7.5 (docs/accuracy.md#choosing-the-grid---grid-auto):
+# `python benchmarks/accuracy.py --R 0.05 --margin 0.0135 --grids 50,60,70,80,100,110,120,150,200,300`
 # (speed against the exact value, transverse against 0, the rest against Richardson from grids 200 and
 # 300) and `python benchmarks/dense_accuracy.py --grids 50,60,70,80,100,110,120,150 --ref-grid 300
 # --no-inertia` (the worst particle of 10 configurations of 38 disks at 30 %, gaps >= 0.28 R).

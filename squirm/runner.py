@@ -62,7 +62,8 @@ def keep_freed_memory() -> bool:
 
     By default glibc returns every block above its mmap threshold to the kernel on ``free``,
     so each step faults the same large arrays in again, 4 KiB at a time: a fifth of a 30 %
-    rheometer step's CPU went to the kernel (``research/step_performance/malloc_env.py``, research/step_performance/README.md).  ``mallopt(M_MMAP_MAX, 0)`` puts every block in the heap and
+    rheometer step's CPU went to the kernel (research/step_performance/README.md).  ``mallopt(M_MMAP_MAX, 0)``
+    puts every block in the heap and
     ``mallopt(M_TRIM_THRESHOLD, 2 GiB)`` keeps the heap's free top; the arithmetic is untouched
     (bit-identical velocities), the peak memory grows (3.7 -> 5.1 GB at 450 disks).  No-op off
     glibc or with ``SQUIRM_GLIBC_DEFAULTS=1`` (the benchmark's baseline).  True if both took."""

@@ -99,7 +99,8 @@ def _finite(option: str, value) -> None:
 # Speed error of a centred squirmer (R = 0.05, biperiodic unit box) at 3, 4, 5 cells per
 # diameter, measured with `squirm convergence --case single` (docs/accuracy.md).
 COARSE_SPEED_ERROR = {
-    ("cutfem", "p2"): {3: "+3.2%", 4: "+2.0%", 5: "+0.8%"},  # element-wise gamma_N (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean)
+    # element-wise gamma_N (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean)
+    ("cutfem", "p2"): {3: "+3.2%", 4: "+2.0%", 5: "+0.8%"},
     ("cutfem", "mini"): {3: "+20%", 4: "+11%", 5: "+11%"},
     ("penalty", "mini"): {3: "+149%", 4: "+49%", 5: "+103%"},
     ("lagrange", "mini"): {3: "+92%", 4: "+44%", 5: "+45%"},
@@ -145,13 +146,15 @@ def resolve_grid(c: Common, scene: str | None) -> None:
             c.grid, c.grid_auto = choice.grid, f"tol {c.tol:g}, {choice.describe()}"
             if c.beta:
                 warnings.warn(f"--grid auto's errors were measured for neutral squirmers (beta = 0); with beta = "
-                              f"{c.beta:g} they are larger (docs/physics.md#pushers-and-pullers---beta): give --grid to be sure",
+                              f"{c.beta:g} they are larger (docs/physics.md#pushers-and-pullers---beta): "
+                              "give --grid to be sure",
                               stacklevel=2)
             return
         try:
             c.grid = int(text)
         except ValueError:
-            raise InputError("--grid", f"must be auto or a whole number of cells per unit length (got {c.grid!r})") from None
+            raise InputError("--grid", f"must be auto or a whole number of cells per unit length "
+                                       f"(got {c.grid!r})") from None
 
 
 def check_common(c: Common, particles: bool = True, scene: str | None = None) -> None:
@@ -341,7 +344,10 @@ def rheometer(c: Common, n: int | None = None, fraction: float | None = None, in
     for option, v in (("--wall-speed", wall_speed), ("--shear-rate", shear_rate), ("--phi", phi)):
         if v is not None:
             _finite(option, v)
-    S = 0.5 if wall_speed is None and shear_rate is None else (wall_speed if wall_speed is not None else 0.5 * shear_rate)
+    if wall_speed is not None:
+        S = wall_speed
+    else:
+        S = 0.5 if shear_rate is None else 0.5 * shear_rate
     if S == 0:
         raise InputError("--wall-speed" if wall_speed is not None else "--shear-rate",
                          "must not be 0 (nothing to measure)")

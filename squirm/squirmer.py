@@ -1,6 +1,7 @@
 """Squirming slip and its Stokes extension inside the disk, in closed form.
 
-docs/physics.md#units-and-conventions / paper eqs. (1), (10), with the second squirming mode (docs/physics.md#pushers-and-pullers---beta).  With ``psi = phi - theta`` the slip is::
+docs/physics.md#units-and-conventions / paper eqs. (1), (10), with the second squirming mode
+(docs/physics.md#pushers-and-pullers---beta).  With ``psi = phi - theta`` the slip is::
 
     u_s = alpha (sin psi + beta sin 2 psi) e_phi,
 

@@ -107,7 +107,8 @@ def test_beta_passes_through_config_files_sweeps_and_resume(tmp_path, capsys):
     assert again["parameters"]["beta"] == -2.0
     assert np.array_equal(again["position"]["value"], whole["position"]["value"])  # bit-exact continuation
     spec = tmp_path / "s.toml"
-    spec.write_text('scene = "wall"\nseeds = 1\n[fixed]\ngrid = 40\nradius = 0.08\nsteps = 1\n[sweep]\nbeta = [-2.0, 2.0]\n')
+    spec.write_text('scene = "wall"\nseeds = 1\n[fixed]\ngrid = 40\nradius = 0.08\nsteps = 1\n'
+                    '[sweep]\nbeta = [-2.0, 2.0]\n')
     assert main(["sweep", str(spec), "--workers", "1", "--out", str(tmp_path / "sw")]) == 0
     files = sorted((tmp_path / "sw").glob("*.h5"))
     assert [read(f)["parameters"]["beta"] for f in files] == [-2.0, 2.0]

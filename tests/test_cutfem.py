@@ -162,8 +162,9 @@ def test_group_sums_equal_the_sums_written_out():
     for g, (a, k) in enumerate(zip(start, sizes)):
         t, sg, u, wg = T[a:a + k], S[a:a + k], us[a:a + k], w[a:a + k]
         ST = np.einsum("q,qid,qjd->ij", wg, sg, t)
-        ref = ((mu / h) * np.einsum("q,qid,qjd->ij", wg, t, t), -(ST + ST.T), (mu / h) * np.einsum("q,qid,qd->i", wg, t, u),
-               -np.einsum("q,qid,qd->i", wg, sg, u), (h / (2 * mu**2)) * np.einsum("q,qid,qjd->ij", wg, sg[:, :kv], sg[:, :kv]))
+        ref = ((mu / h) * np.einsum("q,qid,qjd->ij", wg, t, t), -(ST + ST.T),
+               (mu / h) * np.einsum("q,qid,qd->i", wg, t, u), -np.einsum("q,qid,qd->i", wg, sg, u),
+               (h / (2 * mu**2)) * np.einsum("q,qid,qjd->ij", wg, sg[:, :kv], sg[:, :kv]))
         for got, want in zip((Mp[g], M[g], fp[g], f[g], Gb[g]), ref):
             assert np.abs(got - want).max() < 1e-12 * np.abs(want).max()
     assert _group_sums(T, S, us, w, start, sizes, kv, mu, h, boundary=False)[4] is None

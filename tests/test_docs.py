@@ -107,4 +107,5 @@ def test_the_reading_snippet_of_the_usage_page_runs(tmp_path, monkeypatch):
     assert run.steps == 2 and run.velocity.shape == (2, 1, 2) and run.position.shape == (3, 1, 2)
     assert run.eta_app is None and run.parameters["scene"] == "single"
     assert ns["speed"].mean() == pytest.approx(0.5, rel=0.05)  # alpha/2, within the coarse grid's error
-    assert abs(ns["drift"] - float(run.parameters["dt"]) * run.velocity.sum(axis=0)).max() < 1e-12  # x_K - x_0 = dt sum v
+    dt = float(run.parameters["dt"])
+    assert abs(ns["drift"] - dt * run.velocity.sum(axis=0)).max() < 1e-12  # x_K - x_0 = dt sum_k v_k

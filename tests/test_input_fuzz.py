@@ -35,7 +35,8 @@ SCENES = {
     "single": {"position": (st.sampled_from(["0.5,0.5", "0.1,0.9"]), st.sampled_from(["2,2", "a,b", "0.5", "nan,0.5"])),
                "theta": (st.floats(-7, 7), numbers)},
     "pair": {"distance": (st.floats(2.6, 5), st.one_of(st.floats(-1, 2.5), numbers))},
-    "wall": {"distance": (st.floats(1.6, 5), st.one_of(st.floats(-1, 1.5), numbers)), "theta": (st.floats(-7, 7), numbers)},
+    "wall": {"distance": (st.floats(1.6, 5), st.one_of(st.floats(-1, 1.5), numbers)),
+             "theta": (st.floats(-7, 7), numbers)},
 }
 SLOW = {"grid": 24, "radius": 0.12, "steps": 1}  # defaults that keep an accepted run cheap
 

@@ -121,7 +121,8 @@ def test_garbage_file_is_a_one_line_error(tmp_path, capsys):
 
 def test_resume_refuses_changed_parameters(tmp_path, capsys):
     path = tmp_path / "r.h5"
-    assert main(["run", "single", "--grid", "30", "--radius", "0.1", "--steps", "1", "--quiet", "--out", str(path)]) == 0
+    args = ["run", "single", "--grid", "30", "--radius", "0.1", "--steps", "1", "--quiet", "--out", str(path)]
+    assert main(args) == 0
     capsys.readouterr()
     assert main(["run", "--resume", str(path), "--grid", "50"]) == 2
     e = capsys.readouterr().err.strip()

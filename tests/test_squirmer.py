@@ -1,4 +1,5 @@
-"""Closed forms of docs/physics.md#units-and-conventions (and of the second mode, beta) checked against their definitions."""
+"""Closed forms of docs/physics.md#units-and-conventions (and of the second mode, beta) checked against
+their definitions."""
 
 import numpy as np
 import pytest
@@ -107,6 +108,7 @@ def test_the_sign_of_beta_is_puller_or_pusher(beta, puller):
     fluid along its axis) for beta > 0 and out (pusher) for beta < 0; beside it the reverse."""
     theta = 0.0
     ahead, side = np.array([[20 * R, 0.0]]), np.array([[0.0, 20 * R]])
-    m2 = lambda y: exact_exterior(y, np.zeros(2), theta, ALPHA, R, beta) - exact_exterior(y, np.zeros(2), theta, ALPHA, R)  # noqa: E731
+    def m2(y):
+        return exact_exterior(y, np.zeros(2), theta, ALPHA, R, beta) - exact_exterior(y, np.zeros(2), theta, ALPHA, R)
     assert (m2(ahead)[0, 0] < 0) == puller
     assert (m2(side)[0, 1] > 0) == puller

@@ -116,7 +116,8 @@ def test_a_failing_point_is_recorded_while_the_others_complete(tmp_path, capsys)
 
 def test_bad_specs_are_one_line_errors(tmp_path, capsys):
     for text, what in (('scene = "nope"', "scene"), ('scene = "pair"\nseedz = 2', "seedz"),
-                       ('scene = "pair"\n[fixed]\nout = "x"', "out"), ('scene = "pair"\n[sweep]\ndistance = 3', "distance")):
+                       ('scene = "pair"\n[fixed]\nout = "x"', "out"),
+                       ('scene = "pair"\n[sweep]\ndistance = 3', "distance")):
         p = tmp_path / "s.toml"
         p.write_text(text)
         assert main(["sweep", str(p)]) == 2

@@ -72,7 +72,8 @@ def test_csv_rules(tmp_path):
     assert x.tolist() == [[0.2, 0.3], [0.7, 0.7]] and th.tolist() == [1.0, 0.0]
     for text, message in [("0.2,0.3\n", ":1: 2 columns, expected 3"), ("0.2,0.3,1,4\n", ":1: 4 columns"),
                           ("0.2;0.3;1\n", "separated by ';'"), ("0.2\t0.3\t1\n", "separated by '\\t'"),
-                          ("0.2,nan,1\n", ":1: y = 'nan' is not finite"), ("0.2,0.3,inf\n", "theta = 'inf' is not finite"),
+                          ("0.2,nan,1\n", ":1: y = 'nan' is not finite"),
+                          ("0.2,0.3,inf\n", "theta = 'inf' is not finite"),
                           ("0.2,0.3,1\n0.4,abc,1\n", ":2: y = 'abc' is not a number"),
                           ("x,y,theta\nx,y,theta\n", ":2: x = 'x' is not a number"),  # one header only
                           ("", "holds no particle"), ("x,y,theta\n# nothing\n", "holds no particle")]:
@@ -103,7 +104,8 @@ def _foreign_hdf5(path, groups, data):
 foreign = st.tuples(st.lists(st.sampled_from(["particles", "particles/squirmers", "parameters", "h5md",
                                               "particles/squirmers/position", "integrity/crc32", "observables"]),
                              max_size=5, unique=True),
-                    st.lists(st.one_of(st.integers(-2**63, 2**63 - 1), st.floats(allow_nan=True),  # int64: h5py stores no larger
+                    # int64: h5py stores no larger
+                    st.lists(st.one_of(st.integers(-2**63, 2**63 - 1), st.floats(allow_nan=True),
                                        # HDF5 strings cannot hold NUL: h5py refuses to write them
                                        st.text(st.characters(blacklist_characters="\x00"), max_size=5)), max_size=5))
 

@@ -37,7 +37,8 @@ def test_a_campaign_resumes_without_redoing_finished_runs(tmp_path, capsys):
     a, p = read(out / "rheometer_0.050_active_s0.h5"), read(out / "rheometer_0.050_passive_s0.h5")
     assert np.array_equal(a["position"]["value"][0], p["position"]["value"][0])  # one configuration per seed
     assert a["alpha"].max() > 0 and p["alpha"].max() == 0
-    assert not np.array_equal(a["position"]["value"][0], read(out / "rheometer_0.050_active_s1.h5")["position"]["value"][0])
+    b = read(out / "rheometer_0.050_active_s1.h5")
+    assert not np.array_equal(a["position"]["value"][0], b["position"]["value"][0])
     for fig in ("eta_0.050.png", "eta_eff.png", "trajectories_0.050.png"):
         assert (out / fig).exists()
     cut, gone = out / "rheometer_0.050_active_s1.h5", out / "rheometer_0.050_passive_s1.h5"
@@ -71,7 +72,8 @@ def test_status_reports_runs_in_progress_and_the_exported_series_recompute_the_t
     capsys.readouterr()
     assert main(["viscosity", "--status", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "3 of 5 *" in text and "not finished (running or stopped), kept out of the table: rheometer_0.050_active_s0 at t = 0.03" in text
+    assert "3 of 5 *" in text
+    assert "not finished (running or stopped), kept out of the table: rheometer_0.050_active_s0 at t = 0.03" in text
     # the committed CSVs alone (no HDF5) give the table of the finished campaign
     res = tmp_path / "results"
     res.mkdir()

@@ -2,7 +2,8 @@
 
 Unknowns: the velocity and pressure (Taylor-Hood P2/P1, or the mini element,
 whose cut elements carry no bubble) on the elements that meet the fluid
-``Omega_f = Omega minus the disks``, and the rigid velocities ``V_i = (v_i, omega_i)``.  With ``U_i(x) = v_i + omega_i e_z x r``,
+``Omega_f = Omega minus the disks``, and the rigid velocities ``V_i = (v_i, omega_i)``.
+With ``U_i(x) = v_i + omega_i e_z x r``,
 ``n`` the normal of ``Omega_f`` on ``Gamma_i`` (into the particle) and the slip
 ``u_s``, find ``(u, p, V)`` such that for all ``(w, q, W)``::
 
@@ -109,7 +110,8 @@ class CutMoments:
 @dataclass
 class CutSystem:
     """One configuration's system ``A x = b`` of its free unknowns ``free`` (every other unknown is
-    fixed at its value in ``x0``; ``A`` the upper triangle, the symmetric matrix as PARDISO reads it), the unconstrained operator
+    fixed at its value in ``x0``; ``A`` the upper triangle, the symmetric matrix as PARDISO reads it), the
+    unconstrained operator
     ``full_A`` = (fluid block, the upper triangle of the rest) and load ``full_b`` (wall reactions), and the geometry
     the post-processing uses."""
 
@@ -136,7 +138,8 @@ class CutFEMMethod:
     name = "cutfem"
 
     # Nitsche and ghost-penalty parameters (gamma_n, gamma_u, gamma_p) and the element-wise
-    # factor gamma_local (``_gamma``), chosen by measurement (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean,
+    # factor gamma_local (``_gamma``), chosen by measurement
+    # (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean,
     # benchmarks/dense_accuracy.py).  P2: the symmetric form is coercive only if the Nitsche
     # parameter beats the inverse constant of the cut elements.  A constant gamma_N = 20 with
     # ghost penalties of 0.01 left the velocity block of a 30 % suspension with 60-150
@@ -150,7 +153,8 @@ class CutFEMMethod:
     DEFAULTS = {"p2": (20.0, 0.01, 0.01), "mini": (20.0, 0.1, 0.1)}
     LOCAL = {"p2": 2.0}
     REFINE_ABOVE = 1e-12  # relative residual above which a solve is refined once
-    keep_factor = False  # True: the step's factor stays after ``solve`` (else freed: the next step's assembly does not hold it)
+    # True: the step's factor stays after ``solve`` (else freed: the next step's assembly does not hold it)
+    keep_factor = False
     GAMMA_MAX = 1e4  # slivers (lambda_T > 5e3): there the ghost penalty, not Nitsche, controls the element
 
     def __init__(self, fluid: FluidOperator, gamma_n: float | None = None, gamma_u: float | None = None,
@@ -560,7 +564,8 @@ class CutFEMMethod:
 
         The symmetric Nitsche form ``2 mu |D u|^2 - 2 <2 mu D(u) n, u - U> + gamma_N mu/h |u - U|^2
         + ghost`` is positive only if ``gamma_N`` beats the inverse constant of the cut elements,
-        which the ghost penalty bounds (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean).  Counted from the inertia of
+        which the ghost penalty bounds (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean).
+        Counted from the inertia of
         an LDL^T factorisation (PARDISO, Sylvester's law of inertia); needs MKL."""
         F = self.fluid
         S = self.assemble(particles)

@@ -113,7 +113,8 @@ class PenaltyMethod:
         wb = w * 27.0 * lam[:, 0] * mu[:, 0]
         cols = [w[:, None], wmu, (wmu[:, :, None] * mu[:, None, :]).reshape(-1, 9),  # 0, 1:4, 4:13
                 w[:, None] * Dth, (wmu[:, :, None] * Dth[:, None, :]).reshape(-1, 9),  # 13:16, 16:25
-                wl, (wl[:, :, None] * lam[:, None, :]).reshape(-1, 9), wb[:, None], wb[:, None] * lam,  # 25:28, 28:37, 37, 38:41
+                # columns 25:28, 28:37, 37, 38:41
+                wl, (wl[:, :, None] * lam[:, None, :]).reshape(-1, 9), wb[:, None], wb[:, None] * lam,
                 w[:, None] * uth, (w * (r[:, 0] * uth[:, 1] - r[:, 1] * uth[:, 0]))[:, None],  # 41:43, 43
                 (w * np.einsum("qd,qd->q", r, r))[:, None], (w * np.einsum("qi,qi->q", Dth, Dth))[:, None]]  # 44, 45
         return np.concatenate(cols, axis=1)

@@ -188,7 +188,7 @@ class PardisoSolver(_Base):
             u_indptr = np.concatenate([[0], np.cumsum(counts)])
             u_indices = indices[up]
         ps = Pardiso(-2, u_indptr, u_indices)  # real symmetric indefinite, upper triangle
-        ps.set_iparm(2, 3)  # nested dissection (METIS, OpenMP-parallel: 1.3x faster analysis, benchmarks/cut_assembly.py)
+        ps.set_iparm(2, 3)  # nested dissection (METIS, OpenMP-parallel; research/step_performance/cut_assembly.py)
         ps.set_iparm(8, 2)  # iterative refinement steps
         ps.set_iparm(10, 8)  # pivot perturbation 1e-8
         ps.set_iparm(11, 1)  # scaling

@@ -26,7 +26,8 @@ def scatter_add(out: np.ndarray, idx: np.ndarray, vals: np.ndarray) -> np.ndarra
 
 
 @numba.njit(cache=True)
-def _merge_upper(n, na, a_ptr, a_idx, a_val, e_ptr, e_idx, e_val, keep, new, count_only, u_ptr, u_idx, u_val):  # pragma: no cover
+def _merge_upper(n, na, a_ptr, a_idx, a_val, e_ptr, e_idx, e_val, keep, new, count_only,  # pragma: no cover
+                 u_ptr, u_idx, u_val):
     for r in range(n):
         if not keep[r]:
             continue

@@ -315,7 +315,8 @@ def _final_is_valid(out: dict, K: int) -> bool:
     xn, di = box.wrap(x[K - 1] + dt * out["velocity"]["value"][K - 1])
     th = out["orientation"]["value"][K - 1] + dt * out["angular_velocity"]["value"][K - 1]
     return (np.array_equal(xn, x[K]) and np.array_equal(img[K - 1] + di, img[K])
-            and np.array_equal(th, out["orientation"]["value"][K]) and out["position"]["step"][K] == K + out["position"]["step"][0])
+            and np.array_equal(th, out["orientation"]["value"][K])
+            and out["position"]["step"][K] == K + out["position"]["step"][0])
 
 
 def _read(f: h5py.File) -> dict:

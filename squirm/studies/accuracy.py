@@ -1,5 +1,6 @@
 """Per-particle accuracy of cut-FEM in dense suspensions: the configurations, the method at a
-grid, and the error of the worst particle against a finer grid (docs/accuracy.md#dense-suspensions-every-particle-not-the-mean;
+grid, and the error of the worst particle against a finer grid
+(docs/accuracy.md#dense-suspensions-every-particle-not-the-mean;
 ``benchmarks/dense_accuracy.py`` prints the table, ``tests/test_dense.py`` asserts it).
 
 The measure is the worst particle, not a mean::

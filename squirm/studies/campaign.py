@@ -263,7 +263,10 @@ def _differs(point: Point, had: dict, where) -> str | None:
             continue
         have = had[key]
         try:
-            same = cast(have) == cast(want) if cast is not float else math.isclose(float(have), float(want), rel_tol=1e-12)
+            if cast is float:
+                same = math.isclose(float(have), float(want), rel_tol=1e-12)
+            else:
+                same = cast(have) == cast(want)
         except (TypeError, ValueError):
             same = False
         if not same:
@@ -423,8 +426,8 @@ def run_campaign(pts: list[Point], out: Path, workers: int, scheduler: str | Non
         poller.join()
         meta = out / "campaign.json"
         prev = json.loads(meta.read_text()) if meta.exists() else {}
-        sessions = prev.get("sessions", []) + [{**prov, "start": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(t0)),
-                                                "wall_s": round(time.time() - t0, 1)}]
+        start = time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(t0))
+        sessions = prev.get("sessions", []) + [{**prov, "start": start, "wall_s": round(time.time() - t0, 1)}]
         runs = list(dict.fromkeys(prev.get("runs", []) + [p.id for p in pts]))  # a campaign run in pieces: all of them
         meta.write_text(json.dumps({"runs": runs, "sessions": sessions}, indent=1))
     return m

@@ -5,7 +5,8 @@ case on each setting, timed after a first solve (which carries the one-off
 symbolic analysis), and its error against
 
 * ``single``: the exact swimming speed of a centred squirmer in the biperiodic
-  unit box (docs/physics.md#exact-values), and the exterior field against the dipole flow of docs/physics.md#units-and-conventions
+  unit box (docs/physics.md#exact-values), and the exterior field against the dipole flow of
+  docs/physics.md#units-and-conventions
   on ``2R < r < 5R`` (relative L2 at the mesh vertices);
 * ``shear-disk``: a passive disk at the centre of the rheometer (walls at
   ``-/+ 1/2 e_x``, shear rate 1) rotates at ``omega = -gamma_dot / 2`` in the
@@ -159,7 +160,8 @@ def add_errors(case: str, rows: list[dict], R: float) -> list[dict]:
             r["rel_error"] = abs(r["value"] - ref) / abs(ref) if ref else np.nan
             r["order"] = ""
             if i and r["rel_error"] > 0 and rs[i - 1]["rel_error"] > 0:
-                r["order"] = float(np.log(rs[i - 1]["rel_error"] / r["rel_error"]) / np.log(r["grid"] / rs[i - 1]["grid"]))
+                prev = rs[i - 1]
+                r["order"] = float(np.log(prev["rel_error"] / r["rel_error"]) / np.log(r["grid"] / prev["grid"]))
     return rows
 
 
@@ -214,7 +216,12 @@ def figure(rows: list[dict], path: Path, title: str, time_study: bool = False) -
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    key = (lambda r: r["integrator"]) if time_study else (lambda r: f"{r['method']}" + (f" eps={r['eps']:g}" if r["eps"] != "" else ""))
+
+    def key(r):
+        if time_study:
+            return r["integrator"]
+        return f"{r['method']}" + (f" eps={r['eps']:g}" if r["eps"] != "" else "")
+
     err = "error" if time_study else "rel_error"
     for name in dict.fromkeys(key(r) for r in rows):
         rs = [r for r in rows if key(r) == name and np.isfinite(r[err]) and r[err] > 0]

@@ -84,7 +84,8 @@ def load_spec(path: Path) -> tuple[str, list[Point]]:
     spec = read_toml(path, "SPEC")
     unknown = set(spec) - {"scene", "seeds", "fixed", "sweep", "points"}
     if unknown:
-        raise InputError("SPEC", f"{path}: unknown key {sorted(unknown)[0]!r} (valid: scene, seeds, fixed, sweep, points)")
+        raise InputError("SPEC", f"{path}: unknown key {sorted(unknown)[0]!r} "
+                                 "(valid: scene, seeds, fixed, sweep, points)")
     scene = spec.get("scene")
     if scene not in SCENES:
         raise InputError("SPEC", f"{path}: scene must be one of {', '.join(SCENES)} (got {scene!r})")

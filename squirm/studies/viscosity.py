@@ -94,7 +94,8 @@ def _from_h5(path: Path) -> RheometerSeries | None:
     beta = 0.0 if p["passive"] else float(p.get("beta", 0.0))
     meta = {k: str(p[k]) for k in ("grid", "grid_auto", "method", "element_used", "radius", "margin", "phi",
                                    "integrator", "code_version") if k in p}
-    return RheometerSeries(path.stem, fraction, "passive" if p["passive"] else "active", int(p["seed"]), int(p["n_particles"]),
+    kind = "passive" if p["passive"] else "active"
+    return RheometerSeries(path.stem, fraction, kind, int(p["seed"]), int(p["n_particles"]),
                      float(p["area_fraction"]), d["complete_steps"], planned, float(p["dt"]),
                      np.asarray(d["observables"]["eta_app"]["value"], float),
                      float(np.sum(d["observables"]["step_time"]["value"])), meta, beta)
