@@ -197,3 +197,39 @@ def test_dissection_is_a_permutation_with_children_before_parents():
     child = D.parent >= 0
     assert (D.post[child] < D.post[D.parent[child]]).all()
     assert sorted(D.post) == list(range(len(D.post)))
+
+
+_SIGTERM_DURING_METIS = """
+import signal, sys, time
+import numpy as np, scipy.sparse as sp
+from squirm.fem.ordering import _nested_dissection
+n = 500
+A = sp.diags([1.0, 1.0, 1.0, 1.0], [1, -1, n, -n], shape=(n * n, n * n)).tocsr()
+got = []
+signal.signal(signal.SIGTERM, lambda s, f: got.append(s))
+wt = np.ones(n * n, dtype=np.int64)
+print("ready", flush=True)
+t = time.time()
+while not got and time.time() - t < 20:
+    perm = _nested_dissection(A.indptr, A.indices, wt)
+    assert sorted(perm) == list(range(n * n))
+print("seen", got, flush=True)
+"""
+
+
+def test_a_sigterm_during_the_metis_ordering_reaches_the_handler():
+    """METIS traps SIGTERM while it orders (and returns an error); the ordering is redone and
+    the signal handed back, so the run's handler sees it and no exception escapes.  Nearly all
+    of the child's time is spent inside METIS, so the signal lands there."""
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", _SIGTERM_DURING_METIS], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(0.7)
+    proc.terminate()
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "seen [15]" in out and "Traceback" not in err

@@ -293,6 +293,37 @@ def _node_graph(indptr, indices, keep, dof_node, n_nodes):  # pragma: no cover -
     return xadj, out[:w], wt[wt > 0], new
 
 
+def _nested_dissection(xadj, adj, wt):
+    """METIS's nested dissection, seed 0.  METIS traps SIGTERM while it runs (GKlib's error
+    signal): a SIGTERM that arrives mid-ordering makes it jump out of its handler and return
+    an error, with SIGTERM left blocked.  Then SIGTERM is unblocked and the process's handler
+    put back, the order is computed again, and the signal is handed back (to that handler, or
+    to the default action it would have had)."""
+    import signal
+    import threading
+
+    import pymetis
+
+    def nd():
+        return pymetis.nested_dissection(pymetis.CSRAdjacency(xadj, adj), vweights=wt,
+                                         options=pymetis.Options(seed=0))[0]
+
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.getsignal(signal.SIGTERM) if main else None
+    try:
+        return nd()
+    except RuntimeError:
+        if not main:
+            raise
+        restore = handler if handler is not None else signal.SIG_DFL
+        signal.signal(signal.SIGTERM, restore)
+        perm = nd()
+        signal.signal(signal.SIGTERM, restore)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
+        signal.raise_signal(signal.SIGTERM)
+        return perm
+
+
 def metis_order(indptr: np.ndarray, indices: np.ndarray, keep: np.ndarray, vertex: np.ndarray, ends: np.ndarray,
                 n_vertices: int, kind: np.ndarray, node: np.ndarray) -> np.ndarray:
     """The elimination order of this step's system from METIS's nested dissection of its
@@ -317,7 +348,6 @@ def metis_order(indptr: np.ndarray, indices: np.ndarray, keep: np.ndarray, verte
     uninterrupted one.  At the 30 % rheometer (1.2 M unknowns, 108 k graph vertices) METIS
     takes 0.5 s and the factor needs 68 GFlop, against 136 for the grid-line order and 97
     for PARDISO's METIS with matching on the unknowns' graph (8 s; benchmarks/step.py)."""
-    import pymetis
 
     keep = np.ascontiguousarray(keep, dtype=np.bool_)
     vertex = np.asarray(vertex, dtype=np.int64)
@@ -328,8 +358,7 @@ def metis_order(indptr: np.ndarray, indices: np.ndarray, keep: np.ndarray, verte
     host = np.where(in_graph, vertex, ends[:, 0])
     g = new[host[keep]]
     wt = np.bincount(g[g >= 0], minlength=len(wt))
-    perm, _ = pymetis.nested_dissection(pymetis.CSRAdjacency(xadj, adj), vweights=wt,
-                                        options=pymetis.Options(seed=0))
+    perm = _nested_dissection(xadj, adj, wt)
     rank_g = np.empty(len(wt), dtype=np.int64)
     rank_g[np.asarray(perm)] = np.arange(len(wt))  # the position of each graph vertex in the order
     rank = np.where(new >= 0, rank_g[np.maximum(new, 0)], -1)  # per vertex id; -1: no kept unknown
