@@ -26,29 +26,19 @@ import time
 import numpy as np
 from _common import emit, parser
 
-from squirm.geometry import Box, Particles
 from squirm.scenes import PAPER_MARGIN, Common, build_method
 from squirm.squirmer import reference_speed
+from squirm.studies.accuracy import isolated_cases
 from squirm.studies.convergence import richardson
 
-CHANNEL = Box(1.0, 1.0, (True, False))
-SHEAR = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
+CASES = ("single_speed", "single_transverse", "pair2.5_omega", "pair3_omega", "pairM_omega", "wall1.5_omega",
+         "wall2_omega", "shear_omega")
 
 
 def cases(R, margin=PAPER_MARGIN):
-    d = R + margin / 2
-    return {
-        "single_speed": (Box(), Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: s.v[0, 0]),
-        "single_transverse": (Box(), Particles([[0.5, 0.5]], 0.0, 1.0, R), lambda s: s.v[0, 1]),
-        "pair2.5_omega": (Box(), Particles([[0.5, 0.5 - 1.25 * R], [0.5, 0.5 + 1.25 * R]], 0.0, 1.0, R),
-                          lambda s: s.omega[1]),
-        "pair3_omega": (Box(), Particles([[0.5, 0.5 - 1.5 * R], [0.5, 0.5 + 1.5 * R]], 0.0, 1.0, R),
-                        lambda s: s.omega[1]),
-        "pairM_omega": (Box(), Particles([[0.5, 0.5 - d], [0.5, 0.5 + d]], 0.0, 1.0, R), lambda s: s.omega[1]),
-        "wall1.5_omega": (CHANNEL, Particles([[0.5, 1.5 * R]], 0.0, 1.0, R), lambda s: s.omega[0]),
-        "wall2_omega": (CHANNEL, Particles([[0.5, 2.0 * R]], 0.0, 1.0, R), lambda s: s.omega[0]),
-        "shear_omega": (SHEAR, Particles([[0.5, 0.5]], 0.0, 0.0, R), lambda s: s.omega[0]),
-    }
+    """The isolated cases of ``--grid auto``'s table (``squirm.studies.accuracy.isolated_cases``)."""
+    every = isolated_cases(R, margin)
+    return {name: every[name] for name in CASES}
 
 
 def measure(method, grid, R, names, margin=PAPER_MARGIN):
@@ -63,7 +53,7 @@ def measure(method, grid, R, names, margin=PAPER_MARGIN):
         m = built[key]
         t0 = time.perf_counter()
         s = m.solve(P)
-        out[name] = {"value": float(f(s)), "solve_s": time.perf_counter() - t0, "n_dof": m.fluid.n_dof}
+        out[name] = {"value": float(f(s, m)), "solve_s": time.perf_counter() - t0, "n_dof": m.fluid.n_dof}
     return out
 
 
@@ -72,7 +62,7 @@ def main():
     ap.add_argument("--R", type=float, default=0.05)
     ap.add_argument("--grids", default="50,100,200")
     ap.add_argument("--methods", default="cutfem")
-    ap.add_argument("--cases", default=",".join(cases(0.05)))
+    ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--margin", type=float, default=PAPER_MARGIN, help="gap of the pairM case [box units]")
     a = ap.parse_args()
     names = a.cases.split(",")

@@ -1,5 +1,6 @@
 """The cost of one time step, split by phase, with peak memory (JSON on stdout); the table of
-docs/performance.md is ``--accuracy-per-second``.
+docs/performance.md is ``--accuracy-per-second``; ``--default-scenes`` times every scene at the
+grid ``--grid auto`` picks (docs/accuracy.md#choosing-the-grid---grid-auto).
 
 ``--accuracy-per-second``: the 30 % rheometer (450 disks of R = 0.015) and the biperiodic
 suspension at grid auto with each solver path, each row in its own process, the median of
@@ -186,14 +187,15 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
     solver paths (``--compare``)."""
     import resource
 
+    from squirm import scenes as S
     from squirm.contact import Contacts
     from squirm.rheology import eta_app
     from squirm.runner import keep_freed_memory
-    from squirm.scenes import Common, build_method, rheometer, suspension
+    from squirm.scenes import Common, build_method
 
     keep_freed_memory()  # as a run does (runner.run_scene); SQUIRM_GLIBC_DEFAULTS=1 measures without
     c = Common(grid=grid, radius=R, solver=solver, seed=seed)
-    sc = rheometer(c, n=n) if scene == "rheometer" else suspension(c, n=n)
+    sc = getattr(S, scene)(c, n=n) if scene in ("rheometer", "suspension") else getattr(S, scene)(c)
     t0 = time.perf_counter()
     m = build_method(sc.box, c)
     setup = time.perf_counter() - t0
@@ -223,7 +225,7 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
                 for key, v in rec.solution.timings.items():
                     phases.setdefault(key, []).append(v)
     return {"scene": scene, "grid": c.grid, "grid_auto": c.grid_auto, "solver": solver, "n": len(sc.particles),
-            "R": R, "R_over_dx": R * c.grid, "margin": c.margin, "area_fraction": sc.extra["area_fraction"],
+            "R": R, "R_over_dx": R * c.grid, "margin": c.margin, "area_fraction": sc.extra.get("area_fraction"),
             "n_dof": m.fluid.n_dof, "threads": int(os.environ.get("MKL_NUM_THREADS", os.cpu_count() or 1)),
             "setup_s": setup, "step_s": float(np.median(step)), "steps_measured": len(step),
             "contacts_s": float(np.median(cont)), "output_s": float(np.median(out)),
@@ -293,6 +295,25 @@ def accuracy_per_second(repeat: int) -> dict:
     for r in rows.values():
         r.pop("V_step0", None)
     return res
+
+
+# The default scenes (`squirm run SCENE` with --grid auto): radius, disks, and the grid of the table
+# before it had margin and beta rows (R/dx 2.5, 3, 2.5, 5.5, 5.5 at margin/R 0.27)
+DEFAULT_SCENES = {"single": (0.05, 1, 50), "pair": (0.05, 2, 60), "wall": (0.05, 1, 50),
+                  "suspension": (0.0195, 300, 283), "rheometer": (0.015, 450, 367)}
+
+
+def default_scenes(repeat: int) -> dict:
+    """Each default scene's full step at the grid ``--grid auto`` chooses now and at the grid
+    it chose before (``DEFAULT_SCENES``), each row in its own process, in the same run."""
+    rows = {}
+    for scene, (R, n, before) in DEFAULT_SCENES.items():
+        rows[scene] = {when: _scene_subprocess(f"{scene},{g},pardiso,{repeat},{n},{R}")
+                       for when, g in (("before", before), ("now", "auto"))}
+        for r in rows[scene].values():
+            r.pop("V_step0", None)
+        rows[scene]["ratio_step_now_to_before"] = rows[scene]["now"]["step_s"] / rows[scene]["before"]["step_s"]
+    return {"scenes": rows}
 
 
 def bench_qp(ns, R: float = 0.015, seed: int = 0, repeat: int = 5):
@@ -378,18 +399,24 @@ def main():
     ap.add_argument("--cache", default=None, help="directory keeping finished suspension rows (resume)")
     ap.add_argument("--row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--default-scenes", action="store_true",
+                    help="each scene's step at its --grid auto grid, now and before the margin rows")
     ap.add_argument("--accuracy-per-second", action="store_true",
                     help="the rheometer and suspension at grid auto, per solver path (docs/performance.md)")
     a = ap.parse_args()
     if a.scene_row:
-        sc, g, solver, rep = a.scene_row.split(",")
-        print(json.dumps(bench_scene(sc, g, solver, repeat=int(rep))))
+        sc, g, solver, rep, *nR = a.scene_row.split(",")
+        extra = {"n": int(nR[0]), "R": float(nR[1])} if nR else {}
+        print(json.dumps(bench_scene(sc, g, solver, repeat=int(rep), **extra)))
         return
     if a.row:
         g, n, meth, R, rep, nv = a.row.split(",")
         print(json.dumps(bench_suspension(int(g), int(n), meth, float(R), int(rep), bool(int(nv)))))
         return
     meta = {"cores": os.cpu_count(), "memory_GB": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30}
+    if a.default_scenes:
+        emit("default_scenes", **meta, **default_scenes(a.repeat))
+        return
     if a.accuracy_per_second:
         emit("accuracy_per_second", **meta, **accuracy_per_second(a.repeat))
         return

@@ -53,10 +53,11 @@ def _execute(scene, out_path, overwrite, quiet):
     from .runner import run_scene
 
     path = scenes.output_path(out_path, overwrite)
+    if word := scenes.grid_shortfall(scene):
+        warnings.warn(word, stacklevel=1)
     if opt.CHECK_ONLY.get():
         if not quiet:
-            out.print(f"ok: {scene.name}, {len(scene.particles)} particles, grid {scene.common.grid}, "
-                      f"{scene.common.n_steps()} steps -> {path}", markup=False)
+            out.print(report.check_line(scene, path), markup=False, soft_wrap=True)
         return
     try:
         res = run_scene(scene, path, quiet=quiet, console=err)

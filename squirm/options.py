@@ -15,8 +15,8 @@ import typer
 from .errors import InputError
 from .scenes import Common
 
-Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol (docs/accuracy.md#choosing-the-grid---grid-auto). Paper: 350.")]
-Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol, rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin), in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|.")]
+Grid = Annotated[str, typer.Option(help="Mesh cells per unit length (cell size dx = 1/grid, box units), or auto: the cheapest measured grid whose errors meet the scene's targets at --tol for the run's margin/R and beta (docs/accuracy.md#choosing-the-grid---grid-auto). Paper: 350.")]
+Tol = Annotated[float, typer.Option("--tol", help="Error target of --grid auto [fraction]: speed within tol; rotations of pairs and walls within 3 tol (5 tol at a gap equal to the margin); in dense suspensions every velocity within tol of the mean speed and every rotation within 3 tol of the mean |omega|; at the rheometer's sheared wall eta_app within tol and its active part within 3 tol.")]
 Radius = Annotated[float, typer.Option(help="Particle radius R [box units].")]
 Alpha = Annotated[float, typer.Option(help="Slip amplitude alpha [velocity]; free swimming speed alpha/2; 0 = passive.")]
 Beta = Annotated[float, typer.Option("--beta", help="Second squirming mode [dimensionless]: slip alpha (sin(phi - theta) + beta sin 2(phi - theta)) e_phi; beta > 0 pullers, beta < 0 pushers, 0 the paper's neutral squirmers; in [-10, 10].")]

@@ -145,7 +145,15 @@ def grid_rows(scene: Scene | None) -> list[tuple[str, str]]:
         return []
     c = scene.common
     how = f"auto: {c.grid_auto}" if c.grid_auto != "no" else "given"
-    return [("grid (cells per unit length)", f"{c.grid} ({how})"), ("contact margin", f"{c.margin:.4g}")]
+    return [("grid (cells per unit length)", f"{c.grid} ({how})"),
+            ("contact margin", f"{c.margin:.4g} box units = {c.margin / c.radius:.3g} R")]
+
+def check_line(scene: Scene, path) -> str:
+    """What ``--check`` prints: the scene, its grid (with --grid auto's promise) and the output."""
+    c = scene.common
+    auto = f" (auto: {c.grid_auto})" if c.grid_auto != "no" else ""
+    return f"ok: {scene.name}, {len(scene.particles)} particles, grid {c.grid}{auto}, {c.n_steps()} steps -> {path}"
+
 
 def summary(scene: Scene, result: RunResult) -> list[tuple[str, str]]:
     """The end-of-run summary rows of ``scene``."""

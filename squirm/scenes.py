@@ -123,32 +123,30 @@ def _check_radius(c: Common) -> None:
 
 def resolve_grid(c: Common, scene: str | None) -> None:
     """``--grid auto``: the cheapest measured resolution of ``scene`` meeting its error targets at
-    ``--tol`` (``resolution.choose``), written into ``c.grid`` and recorded in ``c.grid_auto``;
-    a number is checked to be a whole number of cells."""
+    ``--tol`` for the run's margin / R and beta (``resolution.choose``), written into ``c.grid``
+    and recorded in ``c.grid_auto``; a number is checked to be a whole number of cells."""
+    from . import resolution
+
+    measured = (c.method, element_of(c)) == ("cutfem", "p2")
     if isinstance(c.grid, str):
         text = c.grid.strip().lower()
         if text == "auto":
-            from . import resolution
-
             _finite("--tol", c.tol)
             if not 0 < c.tol < 1:
                 raise InputError("--tol", f"must be in (0, 1), a fraction (got {c.tol:g})")
-            _check_radius(c)
             if scene is None:
                 raise InputError("--grid", "auto needs a scene; give a number of cells per unit length")
-            if (c.method, element_of(c)) != ("cutfem", "p2"):
+            if not measured:
                 raise InputError("--grid", f"auto is measured for cutfem with p2 only (not {c.method}, "
                                  f"{element_of(c)}); give a number (the paper: 350)")
             try:
-                choice = resolution.choose(scene, c.radius, c.tol)
+                choice = resolution.choose(scene, c.radius, c.tol, c.margin, c.beta)
             except resolution.NoResolution as e:
-                raise InputError("--tol", str(e)) from None
+                raise InputError("--grid", f"auto at --tol {c.tol:g}: {e}") from None
+            if choice.grid > MAX_GRID:
+                raise InputError("--grid", f"auto at --tol {c.tol:g} needs grid {choice.grid} ({choice.describe()}), "
+                                 f"beyond the limit {MAX_GRID}: raise --tol, --radius or --margin")
             c.grid, c.grid_auto = choice.grid, f"tol {c.tol:g}, {choice.describe()}"
-            if c.beta:
-                warnings.warn(f"--grid auto's errors were measured for neutral squirmers (beta = 0); with beta = "
-                              f"{c.beta:g} they are larger (docs/physics.md#pushers-and-pullers---beta): "
-                              "give --grid to be sure",
-                              stacklevel=2)
             return
         try:
             c.grid = int(text)
@@ -157,26 +155,37 @@ def resolve_grid(c: Common, scene: str | None) -> None:
                                        f"(got {c.grid!r})") from None
 
 
+def grid_shortfall(scene: Scene) -> str | None:
+    """An explicit ``--grid`` below what ``--tol`` needs: one line with the expected error
+    (``resolution.shortfall``), else ``None``."""
+    from . import resolution
+
+    c = scene.common
+    if c.grid_auto != "no" or (c.method, element_of(c)) != ("cutfem", "p2") or not len(scene.particles):
+        return None
+    return resolution.shortfall(scene.name, c.grid, c.radius, c.tol, c.margin, c.beta)
+
+
 def check_common(c: Common, particles: bool = True, scene: str | None = None) -> None:
     """Every shared option against its unit and range, before any work (``scene``: whose
     targets ``--grid auto`` meets)."""
-    resolve_grid(c, scene)
-    for option, value in (("--grid", c.grid), ("--radius", c.radius), ("--alpha", c.alpha), ("--beta", c.beta),
-                          ("--eps", c.eps), ("--dt", c.dt)):
+    for option, value in (("--radius", c.radius), ("--alpha", c.alpha), ("--beta", c.beta), ("--eps", c.eps),
+                          ("--dt", c.dt), ("--margin", c.margin)):
         _finite(option, value)
+    _check_radius(c)
     if not abs(c.beta) <= BETA_MAX:
         raise InputError("--beta", f"must be in [-{BETA_MAX:g}, {BETA_MAX:g}] (got {c.beta:g})")
+    if not 0 < c.margin < min(0.5, c.radius):
+        raise InputError("--margin", f"must be in (0, R = {c.radius:g}) box units (got {c.margin:g})")
+    resolve_grid(c, scene)
+    _finite("--grid", c.grid)
     if not 8 <= c.grid <= MAX_GRID:
         raise InputError("--grid", f"must be in [8, {MAX_GRID}] cells per unit length (got {c.grid})")
-    _check_radius(c)
     lo, hi = EPS_RANGE
     if not lo <= c.eps <= hi:
         raise InputError("--eps", f"must be in [{lo:g}, {hi:g}] (got {c.eps:g})")
     if not c.dt > 0:
         raise InputError("--dt", f"must be > 0 (got {c.dt:g})")
-    _finite("--margin", c.margin)
-    if not 0 < c.margin < min(0.5, c.radius):
-        raise InputError("--margin", f"must be in (0, R = {c.radius:g}) box units (got {c.margin:g})")
     if abs(c.alpha) / 2 * c.dt > 0.5:
         raise InputError("--dt", f"a free swimmer would move alpha/2 * dt = {abs(c.alpha) / 2 * c.dt:.3g} box units "
                          "in one step (more than half the box): lower --dt or --alpha")

@@ -139,8 +139,13 @@ def test_bad_beta_is_one_line(tmp_path, capsys, args):
     assert main(["viscosity", "--beta", "1,1", "--out", str(tmp_path / "v")]) == 2
 
 
-def test_grid_auto_warns_that_its_table_is_for_neutral_squirmers(tmp_path, capsys):
-    assert main(["run", "single", "--beta", "2", "--check", "--out", str(tmp_path / "x.h5")]) == 0
-    assert "measured for neutral squirmers" in capsys.readouterr().err
-    assert main(["run", "single", "--check", "--out", str(tmp_path / "x.h5")]) == 0
-    assert "neutral squirmers" not in capsys.readouterr().err
+def test_grid_auto_reads_the_beta_rows(tmp_path, capsys):
+    """|beta| <= 2: the grid is chosen from the beta rows (no warning); beyond, there is no
+    measured promise: one line naming --grid and the grid of the |beta| = 2 rows."""
+    assert main(["run", "pair", "--beta", "2", "--check", "--out", str(tmp_path / "x.h5")]) == 0
+    out = capsys.readouterr()
+    assert "beta 2:" in out.out and "warning" not in out.err
+    assert main(["run", "pair", "--beta", "3", "--check", "--out", str(tmp_path / "x.h5")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--grid" in err[0] and "|beta| <= 2" in err[0]
+    assert main(["run", "pair", "--beta", "3", "--grid", "100", "--check", "--out", str(tmp_path / "x.h5")]) == 0

@@ -11,7 +11,7 @@ PKG = Path(squirm.__file__).parent
 
 LAYERS = [
     ("errors",),
-    ("geometry", "squirmer", "resolution"),
+    ("geometry", "squirmer", "grid_table", "resolution"),
     ("fem",),
     ("contact", "placement", "rheology", "stepper"),
     ("io",),
