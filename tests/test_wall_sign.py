@@ -1,0 +1,61 @@
+"""The sign of the active wall contribution to eta_app: one squirmer at the margin from the bottom
+wall of the sheared rheometer (R = 0.05, Phi = 0.06, alpha = 2 gamma_dot R / Phi, eq. 24),
+swimming along +x and along -x, and the passive disk at the same place.
+
+The Stokes problem is linear: the flow is the passive one (the walls move, the disk is rigid and
+free) plus the active one (the walls at rest, the slip drives the free disk), and the neutral
+slip ``B1 sin(phi - theta) e_phi`` changes sign with theta -> theta + pi.  So
+``eta(theta + pi) - eta_passive = -(eta(theta) - eta_passive)`` exactly, in the discrete problem
+too (the same matrix, the opposite slip): to round-off.  (With beta != 0 it does not hold: the
+second mode, ``sin 2(phi - theta)``, is even under theta -> theta + pi.)
+
+The half-turn about the channel's centre maps the mesh onto itself, the bottom wall onto the
+top one, theta onto theta + pi and every force vector onto its negative: the force on the bottom
+wall with the squirmer at the bottom is minus the force on the top wall with the squirmer
+turned and at the top, to round-off.  (The two walls' forces also balance, the free disk
+carrying none.)
+"""
+
+import numpy as np
+import pytest
+
+from squirm.geometry import Particles
+from squirm.rheology import eta_app
+from squirm.scenes import PAPER_MARGIN, Common, resolve_grid
+from squirm.studies.accuracy import SHEAR, method
+
+R, PHI = 0.05, 0.06
+ALPHA = 2 * 1.0 * R / PHI  # gamma_dot = 1 in SHEAR
+
+
+@pytest.fixture(scope="module")
+def solved():
+    c = Common(grid="auto", radius=R)
+    resolve_grid(c, "rheometer")
+    m = method(c.grid, box=SHEAR)
+    y = R + PAPER_MARGIN
+    out = {}
+    for name, (x, theta, alpha) in {"+x": ((0.5, y), 0.0, ALPHA), "-x": ((0.5, y), np.pi, ALPHA),
+                                    "passive": ((0.5, y), 0.0, 0.0),
+                                    "top, +x turned": ((0.5, 1 - y), np.pi, ALPHA)}.items():
+        s = m.solve(Particles([x], theta, alpha, R))
+        top, bottom = m.fluid.wall_dofs("top"), m.fluid.wall_dofs("bottom")
+        out[name] = {"eta": eta_app(m.fluid, s.reaction, SHEAR), "top": s.reaction[top].sum(),
+                     "bottom": s.reaction[bottom].sum()}
+    return out
+
+
+def test_reversing_the_swimmer_reverses_its_active_contribution(solved):
+    plus = solved["+x"]["eta"] - solved["passive"]["eta"]
+    minus = solved["-x"]["eta"] - solved["passive"]["eta"]
+    assert plus > 0 > minus  # along +x, against the bottom wall's motion (-x): more stress
+    assert abs(plus + minus) <= 1e-9 * abs(plus)
+
+
+def test_the_half_turn_maps_the_bottom_wall_onto_the_top_wall(solved):
+    a, b = solved["+x"], solved["top, +x turned"]
+    assert abs(a["bottom"] + b["top"]) <= 1e-9 * abs(a["bottom"])
+    assert abs(a["top"] + b["bottom"]) <= 1e-9 * abs(a["top"])
+    assert abs(a["eta"] - b["eta"]) <= 1e-9 * a["eta"]
+    for r in solved.values():
+        assert abs(r["top"] + r["bottom"]) <= 1e-9 * abs(r["top"])
