@@ -148,6 +148,7 @@ def grid_rows(scene: Scene | None) -> list[tuple[str, str]]:
     return [("grid (cells per unit length)", f"{c.grid} ({how})"),
             ("contact margin", f"{c.margin:.4g} box units = {c.margin / c.radius:.3g} R")]
 
+
 def check_line(scene: Scene, path) -> str:
     """What ``--check`` prints: the scene, its grid (with --grid auto's promise) and the output."""
     c = scene.common

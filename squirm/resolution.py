@@ -74,7 +74,7 @@ class NoResolution(ValueError):
 class Choice:
     grid: int
     r: float  # cells per radius of the table row
-    margin_R: tuple  # the tabulated margins / R whose rows were read
+    margin_R: tuple  # the tabulated margins / R whose rows were read (none: no target at the margin)
     beta: float  # the run's beta
     worst: str  # the quantity closest to its target
     worst_error: float
@@ -82,8 +82,8 @@ class Choice:
 
     def describe(self) -> str:
         b = f", beta {self.beta:g}" if self.beta else ""
-        rows = " and ".join(f"{m:g}" for m in self.margin_R)
-        return (f"R/dx {self.r:g} for margin/R {rows}{b}: {NAMES[self.worst]} "
+        rows = f" for margin/R {' and '.join(f'{m:g}' for m in self.margin_R)}" if self.margin_R else ""
+        return (f"R/dx {self.r:g}{rows}{b}: {NAMES[self.worst]} "
                 f"{100 * self.worst_error:.2g} % (target {100 * self.worst_target:.2g} %)")
 
 
@@ -187,11 +187,12 @@ def choose(scene: str, R: float, tol: float, margin: float, beta: float = 0.0) -
         c = choose(scene, R, tol, margin, math.copysign(BETA_MEASURED, beta))
         raise NoResolution(f"measured for |beta| <= {BETA_MEASURED:g} (got {beta:g}): no promise; the |beta| = "
                            f"{BETA_MEASURED:g} rows need grid {c.grid}; give --grid")
-    r_min = MIN_GAP_CELLS / m_run if any(q in AT_MARGIN for q, _ in TARGETS[scene]) else 0.0
+    at_margin = any(q in AT_MARGIN for q, _ in TARGETS[scene])
+    r_min = MIN_GAP_CELLS / m_run if at_margin else 0.0
     for r in ratios():
         q, e, t, ok = expected(scene, r, tol, m, beta)
         if ok and r >= r_min - 1e-9:
-            return Choice(grid_of(r, R), r, m, beta, q, e, t)
+            return Choice(grid_of(r, R), r, m if at_margin else (), beta, q, e, t)
     r = ratios()[-1]
     q, e, t, _ = expected(scene, r, tol, m, beta)
     est = max(needed(scene, tol, m, beta), r_min)

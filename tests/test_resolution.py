@@ -29,7 +29,7 @@ def test_choice_is_the_cheapest_row_meeting_every_target(scene, tol, margin_R, b
         assert not resolution.expected(scene, resolution.ratios()[-1], tol, m, beta)[3]
         assert "would be needed" in str(e)
         return
-    assert c.margin_R == m
+    assert c.margin_R == (m if any(q in resolution.AT_MARGIN for q, _ in resolution.TARGETS[scene]) else ())
     for q, k in resolution.TARGETS[scene]:
         assert resolution.SAFETY * resolution.row(q, m, beta)[c.r] <= k * tol
         if beta:
@@ -104,7 +104,7 @@ def test_auto_grid_is_resolved_and_recorded(tmp_path, capsys):
     p = read(out)["parameters"]
     c = resolution.choose("single", 0.05, 0.01, PAPER_MARGIN)
     assert p["grid"] == c.grid
-    assert p["grid_auto"].startswith(f"tol 0.01, R/dx {c.r:g} for margin/R ") and p["tol"] == 0.01
+    assert p["grid_auto"] == f"tol 0.01, {c.describe()}" and "margin" not in c.describe() and p["tol"] == 0.01
     text = capsys.readouterr().out
     assert "grid (cells per unit length)" in text and "auto: tol 0.01" in text
     out2 = tmp_path / "g.h5"
