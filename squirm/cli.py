@@ -12,17 +12,13 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from typer._click import exceptions as _cx  # typer >= 0.29 (pyproject.toml) vendors click
 
 from . import __version__, report, scenes
 from . import options as opt
 from .errors import DamagedFileError, DivergenceError, InputError, PlacementError, input_file
 from .report import err, out
 from .scenes import Common
-
-try:  # typer >= 0.2x vendors click
-    from typer._click import exceptions as _cx
-except ImportError:  # pragma: no cover - older typer on top of click
-    import click.exceptions as _cx
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None, help="Fictitious-domain FEM simulator of 2D Stokesian squirmers.")
@@ -340,13 +336,16 @@ def _check_points(spec: Path, points) -> None:
 
 
 @app.command("info")
-def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")]):
+def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],
+             resolve: Annotated[Optional[int], typer.Option("--resolve", help="Also solve step K again with the run's parameters and compare with what it stored (eta_app, velocities).")] = None):
     """Parameters, number of steps, time span, min gap, contacts and eta_eff of a run file."""
     from .io import read
+    from .studies.resolve import resolve_step
 
     with _user_file("FILE"):
         d = read(input_file(file, "FILE"))
-    report.print_summary([(k, v.replace("FILE", str(file))) for k, v in report.info_rows(d)], f"squirm info {file}")
+        rows = report.info_rows(d) + (report.resolve_rows(resolve_step(file, resolve)) if resolve is not None else [])
+    report.print_summary([(k, v.replace("FILE", str(file))) for k, v in rows], f"squirm info {file}")
 
 
 @app.command("version")

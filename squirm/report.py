@@ -149,6 +149,17 @@ def grid_rows(scene: Scene | None) -> list[tuple[str, str]]:
             ("contact margin", f"{c.margin:.4g} box units = {c.margin / c.radius:.3g} R")]
 
 
+def resolve_rows(r: dict) -> list[tuple[str, str]]:
+    """``squirm info --resolve K``: the re-solved step beside what the run stored."""
+    rows = [(f"step {r['step']} solved again", f"grid {r['grid']}")]
+    if "velocity_difference" in r:
+        rows.append(("  velocities, largest relative difference", f"{r['velocity_difference']:.3g}"))
+    if "eta_app" in r:
+        rows.append(("  eta_app: again / stored", f"{r['eta_app']:.10g} / {r['eta_app_stored']:.10g} "
+                                                  f"(relative difference {r['eta_app_difference']:.3g})"))
+    return rows
+
+
 def check_line(scene: Scene, path) -> str:
     """What ``--check`` prints: the scene, its grid (with --grid auto's promise) and the output."""
     c = scene.common
