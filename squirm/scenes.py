@@ -121,13 +121,17 @@ def _check_radius(c: Common) -> None:
         raise InputError("--radius", f"must be in (0, 0.5) box units (got {c.radius})")
 
 
+def _auto_measured(c: Common) -> bool:
+    """Whether the table of ``--grid auto`` is this method's (cut-FEM with P2)."""
+    return (c.method, element_of(c)) == ("cutfem", "p2")
+
+
 def resolve_grid(c: Common, scene: str | None) -> None:
     """``--grid auto``: the cheapest measured resolution of ``scene`` meeting its error targets at
     ``--tol`` for the run's margin / R and beta (``resolution.choose``), written into ``c.grid``
     and recorded in ``c.grid_auto``; a number is checked to be a whole number of cells."""
     from . import resolution
 
-    measured = (c.method, element_of(c)) == ("cutfem", "p2")
     if isinstance(c.grid, str):
         text = c.grid.strip().lower()
         if text == "auto":
@@ -136,7 +140,7 @@ def resolve_grid(c: Common, scene: str | None) -> None:
                 raise InputError("--tol", f"must be in (0, 1), a fraction (got {c.tol:g})")
             if scene is None:
                 raise InputError("--grid", "auto needs a scene; give a number of cells per unit length")
-            if not measured:
+            if not _auto_measured(c):
                 raise InputError("--grid", f"auto is measured for cutfem with p2 only (not {c.method}, "
                                  f"{element_of(c)}); give a number (the paper: 350)")
             try:
@@ -161,7 +165,7 @@ def grid_shortfall(scene: Scene) -> str | None:
     from . import resolution
 
     c = scene.common
-    if c.grid_auto != "no" or (c.method, element_of(c)) != ("cutfem", "p2") or not len(scene.particles):
+    if c.grid_auto != "no" or not _auto_measured(c) or not len(scene.particles):
         return None
     return resolution.shortfall(scene.name, c.grid, c.radius, c.tol, c.margin, c.beta)
 

@@ -317,8 +317,7 @@ def _nested_dissection(xadj, adj, wt):
             raise
         restore = handler if handler is not None else signal.SIG_DFL
         signal.signal(signal.SIGTERM, restore)
-        perm = nd()
-        signal.signal(signal.SIGTERM, restore)
+        perm = nd()  # METIS puts back the handler it found on entry: ``restore``
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
         signal.raise_signal(signal.SIGTERM)
         return perm
