@@ -107,7 +107,7 @@ def bench(grid: int, repeat: int, R: float = 0.05):
 def _naive_fluid(F):
     """The naive baseline's fluid operator: a full ``skfem.asm`` of the whole box (periodic map,
     constraints), as a code that re-assembles everything each step would build it."""
-    return F._assemble_skfem()
+    return F.reference()
 
 
 def bench_suspension(grid: int, n: int, method: str, R: float, repeat: int, naive: bool = False, dt_cells: float = 0.2):

@@ -18,8 +18,8 @@ def test_local_kernels_reproduce_the_scikit_fem_operator(pattern, periodic):
     """Our element kernels (used for the per-step particle term) and scikit-fem's
     assembly of the same weak form give the same condensed, periodic matrix."""
     F = fluid(12, periodic, pattern=pattern)
-    mine = F.scatter(np.arange(F.smesh.n_elements), F.C_loc[F.smesh.etype])
-    assert np.abs(mine - F.data).max() < 1e-12 * np.abs(F.data).max()
+    ref = F.reference()
+    assert np.abs(F.data - ref).max() < 1e-12 * np.abs(ref).max()
 
 
 def test_periodic_map_identifies_opposite_sides():

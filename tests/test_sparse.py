@@ -59,3 +59,25 @@ def test_upper_stencil_triplets_after_a_head_give_the_upper_triangle_of_the_symm
     hd = sp.csr_matrix((head[2], (head[0], head[1])), shape=(90, 90))
     assert np.abs((up - hd - sp.triu(full)).toarray()).max() < 1e-13
     assert (sp.tril(up, -1).nnz == 0)
+
+
+def test_element_pattern_is_scipys_pattern_of_the_element_stencils():
+    """The compiled pattern equals SciPy's COO -> CSR of every element's (a, b) entry, and each
+    element's positions point at its own (row, column), repeated DOFs included."""
+    from squirm.fem.sparse import element_pattern, positions
+
+    rng = np.random.default_rng(3)
+    n, ne, nl = 40, 30, 5
+    edofs = rng.integers(0, n, size=(ne, nl))
+    edofs[0, 1] = edofs[0, 0]  # a DOF twice in one element
+    indptr, indices, elem_idx = element_pattern(edofs, n)
+    rows = np.repeat(edofs, nl, axis=1).ravel()
+    cols = np.tile(edofs, (1, nl)).ravel()
+    S = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n)).tocsr()
+    S.sum_duplicates()
+    assert np.array_equal(indptr, S.indptr) and np.array_equal(indices, S.indices)
+    r = np.repeat(np.arange(n), np.diff(indptr))
+    assert np.array_equal(r[elem_idx.ravel()], rows) and np.array_equal(indices[elem_idx.ravel()], cols)
+    assert np.array_equal(positions(indptr, indices, rows, cols), elem_idx.ravel())
+    missing = np.setdiff1d(np.arange(n), indices[indptr[0]:indptr[1]])
+    assert (positions(indptr, indices, np.zeros(len(missing), dtype=int), missing) == -1).all()

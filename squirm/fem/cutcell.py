@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 from .mesh import StructuredMesh
@@ -42,8 +43,8 @@ class DiskQuadrature:
     seg_elem: np.ndarray | None = None  # the discrete interface: segments (subcell rule) ...
     seg_lam: np.ndarray | None = None  # ... with barycentric end points (k, 2, 3) in seg_elem
     seg_centre: np.ndarray | None = None  # (k, 2) image centre of each segment
-    piece_elem: np.ndarray | None = None  # ``moments=True``: the cut element of each piece of T ∩ B_h ...
-    piece_M: np.ndarray | None = None  # ... and its moments int_piece lam_a lam_b (k, 3, 3), instead of points
+    piece_elem: np.ndarray | None = None  # ``disks_moments``: the cut elements with a part T ∩ B_h ...
+    piece_M: np.ndarray | None = None  # ... and its moments int_{T ∩ B_h} lam_a lam_b (k, 3, 3), instead of points
     area: float = 0.0  # |B_h|: the sum of the weights (the inside elements and the pieces' moments, sum_ab M_ab)
 
 
@@ -64,8 +65,10 @@ def _subtriangles(m: int) -> np.ndarray:
 
 
 def _touched(V: np.ndarray, c: np.ndarray, R: float) -> np.ndarray:
-    """Mask of triangles (ne, 3, 2) meeting the open disk ``|x - c| < R``."""
-    d = V - c
+    """Mask of triangles (ne, 3, 2) meeting the open disk ``|x - c| < R`` (``c``: (2,), or one
+    centre per triangle (ne, 2))."""
+    c = np.broadcast_to(c, (len(V), 2))
+    d = V - c[:, None, :]
     hit = (np.einsum("eki,eki->ek", d, d) < R * R).any(axis=1)
     for k in range(3):
         a, b = V[:, k], V[:, (k + 1) % 3]
@@ -77,7 +80,7 @@ def _touched(V: np.ndarray, c: np.ndarray, R: float) -> np.ndarray:
     cross = []
     for k in range(3):
         a, b = V[:, k], V[:, (k + 1) % 3]
-        cross.append((b[:, 0] - a[:, 0]) * (c[1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[0] - a[:, 0]))
+        cross.append((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     cross = np.stack(cross, axis=1)
     hit |= (cross >= 0).all(axis=1) | (cross <= 0).all(axis=1)
     return hit
@@ -133,16 +136,6 @@ def _piece_points(pieces: np.ndarray):
     return lam, w
 
 
-def piece_moments(pieces: np.ndarray) -> np.ndarray:
-    """``int_piece lam_a lam_b / |T|`` (k, 3, 3) of pieces (k, 3, 3) given by the barycentric
-    coordinates ``P_ia`` of their vertices: ``(|piece| / |T|) (P^t P + s s^t) / 12`` with
-    ``s_a = sum_i P_ia``, exact for the affine ``lam`` (so equal to the degree-4 rule of
-    ``_piece_points`` up to round-off) and six times cheaper than its points."""
-    frac = _area_fraction(pieces)
-    sp = pieces.sum(axis=1)
-    return (frac / 12.0)[:, None, None] * (np.einsum("kia,kib->kab", pieces, pieces) + sp[:, :, None] * sp[:, None, :])
-
-
 def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
     box = smesh.box
     shifts = []
@@ -157,18 +150,15 @@ def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
     return [c + np.array([sx, sy]) for sx in shifts[0] for sy in shifts[1]]
 
 
-def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4,
-                    moments: bool = False) -> DiskQuadrature:
-    """Quadrature of ``B(c, R)`` over the mesh (see module docstring).
+def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4) -> DiskQuadrature:
+    """Quadrature points of ``B(c, R)`` over the mesh (see module docstring).
 
-    ``V_all`` (ne, 3, 2) and ``area_all`` (ne,) are the element vertices and areas.
-    ``moments`` (subcell rule): no points; the moments ``int_piece lam_a lam_b`` of each piece
-    of the cut elements instead (``piece_moments``), all that cut-FEM's P2 assembly needs.
+    ``V_all`` (ne, 3, 2) and ``area_all`` (ne,) are the element vertices and areas.  Cut-FEM's
+    P2 assembly needs no points, only the moments of ``disks_moments``.
     """
     if rule not in RULES:
         raise ValueError(f"unknown cut-cell rule {rule!r}")
     parts = []
-    piece_e, piece_M = [], []
     inside_all, cut_all = [], []
     seg_e, seg_l, seg_c = [], [], []
     for ci in _images(smesh, np.asarray(c, dtype=float), R):
@@ -206,10 +196,6 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         seg_l.append(segs)
         seg_c.append(np.broadcast_to(ci, (len(sown), 2)))
         pe = ec[owner // ns]
-        if moments:
-            piece_e.append(pe)
-            piece_M.append(area_all[pe][:, None, None] * piece_moments(pieces))
-            continue
         # whole elements
         lam_i = np.tile(QUAD4_L, (len(ei), 1))
         w_i = (area_all[ei][:, None] * QUAD4_W[None, :]).ravel()
@@ -225,14 +211,8 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
     ids = lambda lst: np.concatenate(lst) if lst else np.zeros(0, dtype=np.int64)  # noqa: E731
     if not parts:
         z = np.zeros(0)
-        pM = np.concatenate(piece_M) if piece_M else np.zeros((0, 3, 3))
-        inside = ids(inside_all)
         return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)),
-                              inside, ids(cut_all), ids(seg_e),
-                              np.concatenate(seg_l) if seg_l else np.zeros((0, 2, 3)),
-                              np.concatenate(seg_c) if seg_c else np.zeros((0, 2)),
-                              ids(piece_e) if moments else None, pM if moments else None,
-                              float(area_all[inside].sum() + pM.sum()))
+                              ids(inside_all), ids(cut_all), ids(seg_e), np.zeros((0, 2, 3)), np.zeros((0, 2)))
     elem = np.concatenate([p[0] for p in parts])
     w = np.concatenate([p[2] for p in parts])
     return DiskQuadrature(
@@ -248,3 +228,122 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         np.concatenate(seg_c) if seg_c else np.zeros((0, 2)),
         area=float(w.sum()),
     )
+
+
+
+@numba.njit(cache=True)
+def _cut_kernel(Vc, Cc, R, sub, M, n_pieces, seg_lam, seg_count):  # pragma: no cover - compiled
+    """Per cut element ``e`` (vertices ``Vc[e]``, disk centre ``Cc[e]``): the moments
+    ``sum_pieces int_piece lam_a lam_b / |T|`` of the pieces of its sub-triangles ``sub`` where the
+    linear interpolant of ``R - |x - c|`` is positive (``_clip_pieces``), and its zero-level
+    segments in sub-triangle order.  A piece with barycentric vertices ``P_ia`` has
+    ``int_piece lam_a lam_b / |T| = (|piece| / |T|) (P^t P + s s^t) / 12``, ``s_a = sum_i P_ia``:
+    exact for the affine ``lam``, so equal to the degree-4 rule of ``_piece_points``."""
+    nc, ns = Vc.shape[0], sub.shape[0]
+    s = np.empty(3)
+    L = np.empty((3, 3))
+    P = np.empty((3, 3, 3))  # up to two pieces of three vertices
+    w = 0
+    for e in range(nc):
+        for t in range(ns):
+            n_in = 0
+            for k in range(3):
+                x = sub[t, k, 0] * Vc[e, 0, 0] + sub[t, k, 1] * Vc[e, 1, 0] + sub[t, k, 2] * Vc[e, 2, 0]
+                y = sub[t, k, 0] * Vc[e, 0, 1] + sub[t, k, 1] * Vc[e, 1, 1] + sub[t, k, 2] * Vc[e, 2, 1]
+                s[k] = R - np.sqrt((x - Cc[e, 0]) ** 2 + (y - Cc[e, 1]) ** 2)
+                if s[k] > 0:
+                    n_in += 1
+            if n_in == 0:
+                continue
+            npc = 1
+            if n_in == 3:
+                P[0] = sub[t]
+            else:
+                odd = 0  # the lone vertex: inside when one is, outside when two are
+                for k in range(3):
+                    if (s[k] > 0) == (n_in == 1):
+                        odd = k
+                        break
+                for k in range(3):
+                    L[k] = sub[t, (odd + k) % 3]
+                s0, s1, s2 = s[odd], s[(odd + 1) % 3], s[(odd + 2) % 3]
+                t1, t2 = s0 / (s0 - s1), s0 / (s0 - s2)
+                p1 = L[0] + t1 * (L[1] - L[0])
+                p2 = L[0] + t2 * (L[2] - L[0])
+                if n_in == 1:
+                    P[0, 0], P[0, 1], P[0, 2] = L[0], p1, p2
+                else:
+                    P[0, 0], P[0, 1], P[0, 2] = p1, L[1], L[2]
+                    P[1, 0], P[1, 1], P[1, 2] = p1, L[2], p2
+                    npc = 2
+                seg_lam[w, 0], seg_lam[w, 1] = p1, p2
+                seg_count[e] += 1
+                w += 1
+            n_pieces[e] += npc
+            for k in range(npc):
+                frac = abs((P[k, 1, 1] - P[k, 0, 1]) * (P[k, 2, 2] - P[k, 0, 2])
+                           - (P[k, 1, 2] - P[k, 0, 2]) * (P[k, 2, 1] - P[k, 0, 1])) / 12.0
+                for a in range(3):
+                    sa = P[k, 0, a] + P[k, 1, a] + P[k, 2, a]
+                    for b in range(3):
+                        sb = P[k, 0, b] + P[k, 1, b] + P[k, 2, b]
+                        M[e, a, b] += frac * (P[k, 0, a] * P[k, 0, b] + P[k, 1, a] * P[k, 1, b]
+                                              + P[k, 2, a] * P[k, 2, b] + sa * sb)
+    return w
+
+
+def disks_moments(smesh: StructuredMesh, V_all, area_all, centres, R, m=4) -> list[DiskQuadrature]:
+    """The sub-cell rule of every disk of ``centres`` (n, 2) without points: each disk's inside
+    and cut elements, the moments ``int_{T∩B_h} lam_a lam_b`` of each cut element (``piece_elem``,
+    ``piece_M``: one entry per cut element and image, its pieces summed) and the interface
+    segments.  The same geometry as ``disk_quadrature``'s points, for all disks at once: the
+    candidates of every disk image in one array, the cut elements in one compiled pass
+    (``_cut_kernel``)."""
+    centres = np.asarray(centres, dtype=float)
+    img_c, cand, cand_img = [], [], []
+    img_disk = []
+    for i, c in enumerate(centres):
+        for ci in _images(smesh, c, R):
+            e = smesh.cells_in_box(ci - R, ci + R)
+            if e.size:
+                cand.append(e)
+                cand_img.append(np.full(e.size, len(img_c)))
+                img_c.append(ci)
+                img_disk.append(i)
+    n = len(centres)
+    none = np.zeros(0, dtype=np.int64)
+    if not cand:
+        return [DiskQuadrature(none, np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)), none, none,
+                               none, np.zeros((0, 2, 3)), np.zeros((0, 2)), none, np.zeros((0, 3, 3)), 0.0)
+                for _ in range(n)]
+    img_c, img_disk = np.array(img_c), np.array(img_disk)
+    cand, cand_img = np.concatenate(cand), np.concatenate(cand_img)
+    V = V_all[cand]
+    hit = _touched(V, img_c[cand_img], R)
+    cand, cand_img, V = cand[hit], cand_img[hit], V[hit]
+    C = img_c[cand_img]
+    dist = R - np.sqrt(np.einsum("ekd,ekd->ek", V - C[:, None], V - C[:, None]))
+    inside = (dist >= 0).all(axis=1)
+    ei, ec = cand[inside], cand[~inside]
+    ei_disk, ec_img = img_disk[cand_img[inside]], cand_img[~inside]
+    sub = np.ascontiguousarray(_subtriangles(m))
+    M = np.zeros((len(ec), 3, 3))
+    segs = np.empty((len(ec) * sub.shape[0], 2, 3))
+    count, n_pieces = np.zeros(len(ec), dtype=np.int64), np.zeros(len(ec), dtype=np.int64)
+    k = _cut_kernel(np.ascontiguousarray(V[~inside]), np.ascontiguousarray(C[~inside]), float(R), sub, M, n_pieces,
+                    segs, count)
+    M *= area_all[ec][:, None, None]
+    segs = segs[:k]
+    seg_img = np.repeat(ec_img, count)
+    has = n_pieces > 0  # the cut elements with a part in the disk (as ``disk_quadrature`` lists pieces)
+
+    def split(a, disk):
+        return np.split(a, np.searchsorted(disk, np.arange(1, n)))
+
+    ins, cuts = split(ei, ei_disk), split(ec, img_disk[ec_img])
+    pes, Ms = split(ec[has], img_disk[ec_img[has]]), split(M[has], img_disk[ec_img[has]])
+    s_disk = img_disk[seg_img]
+    ses, sls, scs = split(np.repeat(ec, count), s_disk), split(segs, s_disk), split(img_c[seg_img], s_disk)
+    return [DiskQuadrature(none, np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)), ins[i], cuts[i],
+                           ses[i], sls[i], scs[i], pes[i], Ms[i], float(area_all[ins[i]].sum() + Ms[i].sum()))
+            for i in range(n)]

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numba
 import numpy as np
@@ -39,8 +40,8 @@ import scipy.sparse as sp
 from ..geometry import Particles
 from ..squirmer import slip
 from . import mini, p2
-from .arcs import segment_quadrature
-from .cutcell import disk_quadrature
+from .arcs import ArcQuadrature, segment_quadrature
+from .cutcell import disk_quadrature, disks_moments
 from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
 from .solution import FlowSolution
@@ -207,18 +208,29 @@ class CutFEMMethod:
         R = particles.R
         if points is None:
             points = self.pointwise or not self.p2
-        disks, arcs = [], []
-        inside, cut = [], []
-        for i, c in enumerate(particles.x):
-            q = disk_quadrature(F.smesh, F.V, F.area, c, R, "subcell", self.m, moments=not points)
-            a = segment_quadrature(q, F.V, F.G, self.n_gauss)
-            disks.append(q)
-            arcs.append(a)
-            inside.append(q.inside)
-            cut.append(q.cut)
+        if points:
+            disks = [disk_quadrature(F.smesh, F.V, F.area, c, R, "subcell", self.m) for c in particles.x]
+            arcs = [segment_quadrature(q, F.V, F.G, self.n_gauss) for q in disks]
+        else:
+            disks = disks_moments(F.smesh, F.V, F.area, particles.x, R, self.m)
+            arcs = self._segments(disks)
+        inside = [q.inside for q in disks]
+        cut = [q.cut for q in disks]
         inside = np.unique(np.concatenate(inside)) if inside else np.zeros(0, dtype=np.int64)
         cut = np.unique(np.concatenate(cut)) if cut else np.zeros(0, dtype=np.int64)
         return disks, arcs, inside, cut
+
+    def _segments(self, disks):
+        """``arcs.segment_quadrature`` of every disk's interface, in one pass over all segments."""
+        F = self.fluid
+        if not disks:
+            return []
+        cat = lambda name: np.concatenate([getattr(q, name) for q in disks])  # noqa: E731
+        a = segment_quadrature(SimpleNamespace(seg_elem=cat("seg_elem"), seg_lam=cat("seg_lam"),
+                                               seg_centre=cat("seg_centre")), F.V, F.G, self.n_gauss)
+        cuts = np.cumsum([self.n_gauss * len(q.seg_elem) for q in disks])[:-1]
+        fields = [np.split(getattr(a, k), cuts) for k in ("elem", "lam", "w", "phi", "r", "normal")]
+        return [ArcQuadrature(*f) for f in zip(*fields)]
 
     # -- assembly ----------------------------------------------------------
     def _cut_moments(self, disks, cut) -> CutMoments:

@@ -4,11 +4,14 @@ Weak form (paper eq. 14 without the particle term)::
 
     2 mu int_Omega D(u):D(v) - int_Omega p div v - int_Omega q div u
 
-assembled once by scikit-fem, for the mini element (P1 + bubble / P1, the
-bubbles condensed: they are element-interior, ``K_c = K_rr - K_rb K_bb^-1 K_br``)
-or Taylor-Hood (P2 / P1), the periodic copies of nodes and edges identified, and
-the values laid on a CSR pattern that holds every element's stencil (9x9 or
-15x15), so a per-step particle term only adds values.
+assembled once, for the mini element (P1 + bubble / P1, the bubbles condensed:
+they are element-interior, ``K_c = K_rr - K_rb K_bb^-1 K_br``) or Taylor-Hood
+(P2 / P1), the periodic copies of nodes and edges identified, and the values laid
+on a CSR pattern that holds every element's stencil (9x9 or 15x15), so a per-step
+particle term only adds values.  The mesh is structured, so congruent elements share
+their local matrix (``K_loc``, one per shape class) and the operator is the sum of those
+over the elements (``sparse.scatter_typed``); ``reference()`` assembles the same weak
+form with scikit-fem on the whole box, which the tests compare it with.
 
 Reduced unknowns, with ``nv`` scalar velocity nodes (``nr`` vertices, plus the
 edges for P2): ``ux[k] = k``, ``uy[k] = nv + k``, ``p[r] = 2 nv + r``.
@@ -29,6 +32,7 @@ from skfem.helpers import ddot, div, sym_grad
 from . import p2
 from .mesh import StructuredMesh
 from .mini import BUBBLE_MEAN, element_geometry, fluid_local
+from .sparse import element_pattern, positions, scatter_typed
 
 ELEMENTS = ("mini", "p2")
 
@@ -107,7 +111,7 @@ class FluidOperator:
             self.K_loc = np.stack([local_saddle(*fluid_local(self.V[e], mu)) for e in rep])  # (ntype, 11, 11)
             self.C_loc, _, self.Kbb_inv_loc, self.Kbr_loc = condense(self.K_loc)
         self._build_pattern()
-        self.data = self._assemble_skfem()
+        self.data = scatter_typed(self.nnz, self.elem_idx, smesh.etype, self.C_loc)
         # integrals of the scalar velocity basis functions (P1: vertices; P2: edges, |T|/3 each)
         w = np.zeros(nv)
         if element == "p2":
@@ -141,32 +145,12 @@ class FluidOperator:
 
     # -- pattern ---------------------------------------------------------
     def _build_pattern(self):
-        ed = self.edofs
-        nl = ed.shape[1]
-        rows = np.repeat(ed, nl, axis=1).ravel()
-        cols = np.tile(ed, (1, nl)).ravel()
-        n = self.n_dof
-        # scipy's COO -> CSR sums duplicates in C; ones keep every entry (no explicit zeros)
-        S = sp.coo_matrix((np.ones(len(rows), dtype=np.float32), (rows, cols)), shape=(n, n)).tocsr()
-        S.sum_duplicates()
-        self.indices = S.indices.astype(np.int32)
-        self.indptr = S.indptr.astype(np.int32)
+        self.indptr, self.indices, self.elem_idx = element_pattern(self.edofs, self.n_dof)
         self.nnz = len(self.indices)
-        self.elem_idx = np.searchsorted(self._pattern_keys(), rows * n + cols).astype(np.int32).reshape(-1, nl * nl)
-
-    def _pattern_keys(self) -> np.ndarray:
-        """``row * n_dof + col`` of every stored entry, increasing (CSR order); built when needed,
-        not kept (int64, 288 MB at the 30 % rheometer's grid)."""
-        r = np.repeat(np.arange(self.n_dof, dtype=np.int64), np.diff(self.indptr))
-        return r * self.n_dof + self.indices
 
     def lookup(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Positions in the data array of entries (rows, cols); -1 if not in the pattern."""
-        keys = self._pattern_keys()
-        k = rows.astype(np.int64) * self.n_dof + cols
-        pos = np.searchsorted(keys, k)
-        pos = np.minimum(pos, self.nnz - 1)
-        return np.where(keys[pos] == k, pos, -1)
+        return positions(self.indptr, self.indices, rows, cols)
 
     def scatter(self, elems: np.ndarray, C: np.ndarray) -> np.ndarray:
         """Data array of ``sum_e`` of local matrices ``C`` (n_loc x n_loc) placed at elements ``elems``."""
@@ -199,7 +183,9 @@ class FluidOperator:
         K = sp.bmat([[A, -B.T], [-B, None]], format="csr")
         return K, ub, pb
 
-    def _assemble_skfem(self) -> np.ndarray:
+    def reference(self) -> np.ndarray:
+        """The data array of the operator assembled by scikit-fem (``skfem_full``), mapped onto
+        the periodic pattern: what ``data`` is built to equal."""
         K, ub, pb = self.skfem_full()
         m = self.smesh.mesh
         nn, nr, nv = m.p.shape[1], self.nr, self.nv
@@ -284,12 +270,21 @@ class FluidOperator:
     def _constraint_masks(self):
         c = np.zeros(self.n_dof, dtype=bool)
         c[self.constraints.dofs] = True
-        rows = np.repeat(np.arange(self.n_dof), np.diff(self.indptr))
-        self.free_entry = ~(c[rows] | c[self.indices])
+        self._free_entry = None
         self.diag_constrained = self.lookup(self.constraints.dofs, self.constraints.dofs)
         self.is_constrained = c
         self.g = np.zeros(self.n_dof)
         self.g[self.constraints.dofs] = self.constraints.values
+
+    @property
+    def free_entry(self) -> np.ndarray:
+        """Mask of the stored entries in no constrained row or column (built on first use: cut-FEM
+        does not need it)."""
+        if self._free_entry is None:
+            c = self.is_constrained
+            rows = np.repeat(np.arange(self.n_dof), np.diff(self.indptr))
+            self._free_entry = ~(c[rows] | c[self.indices])
+        return self._free_entry
 
     def apply_constraints(self, data: np.ndarray, rhs: np.ndarray):
         """Symmetric elimination of the constrained DOFs: matrix data and lifted rhs."""

@@ -164,3 +164,112 @@ def coo_to_csr(n: int, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> 
     ptr, c, v = _coo_to_csr(n, np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(cols, dtype=np.int64),
                             np.ascontiguousarray(vals, dtype=np.float64))
     return sp.csr_matrix((v, c, ptr), shape=(n, n))
+
+
+@numba.njit(cache=True)
+def _element_pattern(edofs, n, count_only, indptr, indices):  # pragma: no cover - compiled
+    ne, nl = edofs.shape
+    start = np.zeros(n + 1, np.int64)  # the elements of each DOF
+    for e in range(ne):
+        for a in range(nl):
+            start[edofs[e, a] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    elems = np.empty(start[n], np.int64)
+    for e in range(ne):
+        for a in range(nl):
+            d = edofs[e, a]
+            elems[fill[d]] = e
+            fill[d] += 1
+    mark = np.full(n, -1, np.int64)
+    for r in range(n):
+        w = 0 if count_only else indptr[r]
+        for k in range(start[r], start[r + 1]):
+            e = elems[k]
+            for b in range(nl):
+                c = edofs[e, b]
+                if mark[c] != r:
+                    mark[c] = r
+                    if not count_only:
+                        indices[w] = c
+                    w += 1
+        if count_only:
+            indptr[r + 1] = w
+        else:
+            indices[indptr[r]:w].sort()
+
+
+@numba.njit(cache=True)
+def _positions(rows, cols, indptr, indices, out):  # pragma: no cover - compiled
+    for k in range(rows.size):
+        r, c = rows[k], cols[k]
+        lo, hi = indptr[r], indptr[r + 1]
+        while lo < hi:  # the first stored column >= c
+            mid = (lo + hi) // 2
+            if indices[mid] < c:
+                lo = mid + 1
+            else:
+                hi = mid
+        out[k] = lo if lo < indptr[r + 1] and indices[lo] == c else -1
+
+
+@numba.njit(cache=True)
+def _element_positions(edofs, indptr, indices, out):  # pragma: no cover - compiled
+    ne, nl = edofs.shape
+    one = np.empty(1, np.int64)
+    for e in range(ne):
+        for a in range(nl):
+            for b in range(nl):
+                _positions(edofs[e, a:a + 1], edofs[e, b:b + 1], indptr, indices, one)
+                out[e, a * nl + b] = one[0]
+
+
+def element_pattern(edofs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CSR pattern ``(indptr, indices)`` (int32, sorted columns) of a matrix assembled from
+    the element stencils ``edofs`` (ne, nl) on ``n`` unknowns, and the position in its data
+    array of each element's local entry ``(a, b)``: ``elem_idx[e, a * nl + b]``.
+
+    Compiled: each row collects the columns of the elements holding its DOF, so no triplet
+    list of all ``ne nl^2`` entries (72 M at the 30 % rheometer's grid) is sorted or kept."""
+    ed = np.ascontiguousarray(edofs, dtype=np.int64)
+    ne, nl = ed.shape
+    indptr = np.zeros(n + 1, np.int64)
+    _element_pattern(ed, n, True, indptr, np.zeros(0, np.int32))
+    np.cumsum(indptr, out=indptr)
+    if indptr[-1] >= 2**31:
+        raise ValueError(f"{indptr[-1]} stored entries: more than int32 indices hold")
+    indices = np.empty(indptr[-1], np.int32)
+    _element_pattern(ed, n, False, indptr, indices)
+    elem_idx = np.empty((ne, nl * nl), np.int32)
+    _element_positions(ed, indptr, indices, elem_idx)
+    return indptr.astype(np.int32), indices, elem_idx
+
+
+def positions(indptr: np.ndarray, indices: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Positions in the data array of the CSR pattern's entries ``(rows, cols)`` (sorted columns;
+    -1 where the pattern has no such entry), by bisection within each row."""
+    rows = np.ascontiguousarray(rows, dtype=np.int64).ravel()
+    out = np.empty(rows.size, np.int64)
+    _positions(rows, np.ascontiguousarray(cols, dtype=np.int64).ravel(), np.asarray(indptr, dtype=np.int64),
+               np.asarray(indices), out)
+    return out
+
+
+@numba.njit(cache=True)
+def _scatter_typed(out, elem_idx, etype, loc):  # pragma: no cover - compiled
+    ne, k = elem_idx.shape
+    nl = loc.shape[1]
+    for e in range(ne):
+        L = loc[etype[e]]
+        for a in range(nl):
+            for b in range(nl):
+                out[elem_idx[e, a * nl + b]] += L[a, b]
+
+
+def scatter_typed(nnz: int, elem_idx: np.ndarray, etype: np.ndarray, loc: np.ndarray) -> np.ndarray:
+    """The data array of ``sum_e loc[etype[e]]`` over every element (local matrices shared by a
+    shape class, as on a structured mesh), with no (ne, nl, nl) array of them."""
+    out = np.zeros(nnz)
+    _scatter_typed(out, elem_idx, np.ascontiguousarray(etype, dtype=np.int64), np.ascontiguousarray(loc, np.float64))
+    return out
