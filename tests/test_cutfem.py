@@ -171,9 +171,18 @@ def test_group_sums_equal_the_sums_written_out():
 
 
 def test_closed_form_piece_moments_equal_the_degree_4_rule():
-    """The element moments ``int_{T∩B_h} lam_a lam_b`` of the compiled closed form
-    (``cutcell.disks_moments``) against the degree-4 points of every piece of two disks (degree 2:
-    the rule is exact), and each disk's area."""
+    """``int_piece lam_a lam_b`` in closed form against the degree-4 points of every piece of
+    two disks (degree 2: the rule is exact), and the element moments of the compiled pass over
+    all disks (``disks_moments``, the default) and of the points."""
+    from squirm.fem.cutcell import _piece_points, _subtriangles, piece_moments
+
+    rng = np.random.default_rng(1)
+    pieces = rng.dirichlet(np.ones(3), size=(50, 3))  # random triangles in barycentric coordinates
+    lam, w = _piece_points(pieces)
+    by_points = np.einsum("kq,kqa,kqb->kab", w.reshape(50, -1), lam.reshape(50, -1, 3), lam.reshape(50, -1, 3))
+    assert np.abs(piece_moments(pieces) - by_points).max() < 1e-15
+    whole = piece_moments(_subtriangles(1))[0]  # the element itself: |T| (1 + delta_ab) / 12
+    assert np.allclose(whole, (1 + np.eye(3)) / 12, rtol=0, atol=1e-16)
     m = cutfem(60)
     P = Particles([[0.31, 0.52], [0.7, 0.33]], [0.1, 2.0], 1.0, 0.07)
     disks, _, _, cut = m._cut_geometry(P)

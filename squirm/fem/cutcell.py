@@ -136,6 +136,16 @@ def _piece_points(pieces: np.ndarray):
     return lam, w
 
 
+def piece_moments(pieces: np.ndarray) -> np.ndarray:
+    """``int_piece lam_a lam_b / |T|`` (k, 3, 3) of pieces (k, 3, 3) given by the barycentric
+    coordinates ``P_ia`` of their vertices: ``(|piece| / |T|) (P^t P + s s^t) / 12`` with
+    ``s_a = sum_i P_ia``, exact for the affine ``lam`` (so equal to the degree-4 rule of
+    ``_piece_points`` up to round-off) and six times cheaper than its points."""
+    frac = _area_fraction(pieces)
+    sp = pieces.sum(axis=1)
+    return (frac / 12.0)[:, None, None] * (np.einsum("kia,kib->kab", pieces, pieces) + sp[:, :, None] * sp[:, None, :])
+
+
 def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
     box = smesh.box
     shifts = []
@@ -150,15 +160,19 @@ def _images(smesh: StructuredMesh, c: np.ndarray, R: float) -> list[np.ndarray]:
     return [c + np.array([sx, sy]) for sx in shifts[0] for sy in shifts[1]]
 
 
-def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4) -> DiskQuadrature:
-    """Quadrature points of ``B(c, R)`` over the mesh (see module docstring).
+def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell", m=4,
+                    moments: bool = False) -> DiskQuadrature:
+    """Quadrature of ``B(c, R)`` over the mesh (see module docstring).
 
-    ``V_all`` (ne, 3, 2) and ``area_all`` (ne,) are the element vertices and areas.  Cut-FEM's
-    P2 assembly needs no points, only the moments of ``disks_moments``.
+    ``V_all`` (ne, 3, 2) and ``area_all`` (ne,) are the element vertices and areas.
+    ``moments`` (subcell rule): no points; the moments ``int_piece lam_a lam_b`` of each piece
+    of the cut elements instead (``piece_moments``), all that cut-FEM's P2 assembly needs
+    (``disks_moments`` computes the same for all disks at once, compiled).
     """
     if rule not in RULES:
         raise ValueError(f"unknown cut-cell rule {rule!r}")
     parts = []
+    piece_e, piece_M = [], []
     inside_all, cut_all = [], []
     seg_e, seg_l, seg_c = [], [], []
     for ci in _images(smesh, np.asarray(c, dtype=float), R):
@@ -196,6 +210,10 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
         seg_l.append(segs)
         seg_c.append(np.broadcast_to(ci, (len(sown), 2)))
         pe = ec[owner // ns]
+        if moments:
+            piece_e.append(pe)
+            piece_M.append(area_all[pe][:, None, None] * piece_moments(pieces))
+            continue
         # whole elements
         lam_i = np.tile(QUAD4_L, (len(ei), 1))
         w_i = (area_all[ei][:, None] * QUAD4_W[None, :]).ravel()
@@ -211,8 +229,14 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
     ids = lambda lst: np.concatenate(lst) if lst else np.zeros(0, dtype=np.int64)  # noqa: E731
     if not parts:
         z = np.zeros(0)
+        pM = np.concatenate(piece_M) if piece_M else np.zeros((0, 3, 3))
+        inside = ids(inside_all)
         return DiskQuadrature(z.astype(np.int64), np.zeros((0, 3)), z, np.zeros((0, 2)), np.zeros((0, 2)),
-                              ids(inside_all), ids(cut_all), ids(seg_e), np.zeros((0, 2, 3)), np.zeros((0, 2)))
+                              inside, ids(cut_all), ids(seg_e),
+                              np.concatenate(seg_l) if seg_l else np.zeros((0, 2, 3)),
+                              np.concatenate(seg_c) if seg_c else np.zeros((0, 2)),
+                              ids(piece_e) if moments else None, pM if moments else None,
+                              float(area_all[inside].sum() + pM.sum()))
     elem = np.concatenate([p[0] for p in parts])
     w = np.concatenate([p[2] for p in parts])
     return DiskQuadrature(
@@ -236,9 +260,7 @@ def _cut_kernel(Vc, Cc, R, sub, M, n_pieces, seg_lam, seg_count):  # pragma: no 
     """Per cut element ``e`` (vertices ``Vc[e]``, disk centre ``Cc[e]``): the moments
     ``sum_pieces int_piece lam_a lam_b / |T|`` of the pieces of its sub-triangles ``sub`` where the
     linear interpolant of ``R - |x - c|`` is positive (``_clip_pieces``), and its zero-level
-    segments in sub-triangle order.  A piece with barycentric vertices ``P_ia`` has
-    ``int_piece lam_a lam_b / |T| = (|piece| / |T|) (P^t P + s s^t) / 12``, ``s_a = sum_i P_ia``:
-    exact for the affine ``lam``, so equal to the degree-4 rule of ``_piece_points``."""
+    segments in sub-triangle order (``piece_moments`` and ``_clip_pieces``, fused)."""
     nc, ns = Vc.shape[0], sub.shape[0]
     s = np.empty(3)
     L = np.empty((3, 3))

@@ -76,6 +76,60 @@ def _group_sums_kernel(T, S, us, w, start, sizes, kv, boundary, Mp, M, fp, f, Gb
                     Gb[g, j, i] = Gb[g, i, j]
 
 
+@numba.njit(cache=True)
+def _pencil_max(E, G, bound, lam):  # pragma: no cover - compiled
+    """``lam[e] = max eig(L^-1 G[e] L^-t)`` with ``E[e] = L L^t`` (Cholesky); where the trace of
+    ``L^-1 G L^-t`` is below ``bound``, that trace.  False where a pivot falls below ``1e-12`` of
+    the largest diagonal entry (no factor computed)."""
+    ne, k = E.shape[0], E.shape[1]
+    ok = np.ones(ne, dtype=np.bool_)
+    L = np.empty((k, k))
+    X = np.empty((k, k))
+    for e in range(ne):
+        L[:] = 0.0
+        dmax = 0.0
+        for i in range(k):
+            dmax = max(dmax, E[e, i, i])
+        for j in range(k):  # Cholesky, column by column
+            v = E[e, j, j]
+            for p in range(j):
+                v -= L[j, p] * L[j, p]
+            if v <= 1e-12 * dmax:
+                ok[e] = False
+                break
+            L[j, j] = np.sqrt(v)
+            for i in range(j + 1, k):
+                v = E[e, i, j]
+                for p in range(j):
+                    v -= L[i, p] * L[j, p]
+                L[i, j] = v / L[j, j]
+        if not ok[e]:
+            continue
+        for c in range(k):  # X = L^-1 G (forward substitution, column by column)
+            for i in range(k):
+                v = G[e, i, c]
+                for p in range(i):
+                    v -= L[i, p] * X[p, c]
+                X[i, c] = v / L[i, i]
+        for r in range(k):  # X <- X L^-t: the rows of X against L, i.e. (L^-1 X^t)^t
+            for i in range(k):
+                v = X[r, i]
+                for p in range(i):
+                    v -= L[i, p] * X[r, p]
+                X[r, i] = v / L[i, i]
+        tr = 0.0
+        for i in range(k):
+            tr += X[i, i]
+        if tr < bound:
+            lam[e] = tr
+            continue
+        for i in range(k):  # symmetric up to round-off: its mean
+            for j in range(i + 1, k):
+                X[i, j] = X[j, i] = 0.5 * (X[i, j] + X[j, i])
+        lam[e] = np.linalg.eigvalsh(X)[-1]
+    return ok
+
+
 def _group_sums(T, S, us, w, start, sizes, kv, mu, h, boundary=True):
     """Sums over the points of each group (consecutive points ``start[g] ... + sizes[g]``):
     ``Mp = (mu/h) sum w T T^t``, ``M = -sum w (S T^t + T S^t)``, ``fp = (mu/h) sum w T u_s``,
@@ -113,8 +167,8 @@ class CutSystem:
     """One configuration's system ``A x = b`` of its free unknowns ``free`` (every other unknown is
     fixed at its value in ``x0``; ``A`` the upper triangle, the symmetric matrix as PARDISO reads it), the
     unconstrained operator
-    ``full_A`` = (fluid block, the upper triangle of the rest) and load ``full_b`` (wall reactions), and the geometry
-    the post-processing uses."""
+    ``full_A`` = (fluid block, the upper triangle of the rest) and load ``full_b`` (wall reactions; exact on the rows
+    of unknowns of active elements, every wall's among them), and the geometry the post-processing uses."""
 
     A: sp.csr_matrix
     b: np.ndarray
@@ -195,6 +249,9 @@ class CutFEMMethod:
         self._nd = None  # the mesh data of ``_elimination_order`` (``pardiso-grid``), built on first use
         self._dof_ends = None  # each fluid DOF's graph vertex and edge ends (``_metis_order``)
         self.pointwise = False  # cut elements from the per-point products (the benchmarks' naive path)
+        # True: the fixed operator changed on every inside element, not only those next to the fluid, and every
+        # lambda_T by eigen-decomposition: the assembly the tests hold the default path's shortcuts to
+        self.from_scratch = False
         self.solver = None
         self._pattern = None
 
@@ -358,13 +415,20 @@ class CutFEMMethod:
         ng = len(el)
         if self.gamma_local is None or not ng:
             return np.full(ng, self.gamma_n)
-        lam_T, inv = self._inverse_constants(el, Gb, Kcut, cut)
+        lam_T, inv = self._inverse_constants(el, Gb, Kcut, cut, bound=self.gamma_n / self.gamma_local)
         return np.clip(self.gamma_local * lam_T, self.gamma_n, self.GAMMA_MAX)[inv]
 
-    def _inverse_constants(self, el, Gb, Kcut, cut):
+    def _inverse_constants(self, el, Gb, Kcut, cut, bound: float | None = None):
         """``lambda_T`` of ``_gamma`` for the distinct elements of the groups ``el`` and, per
         group, the index of its element: the boundary matrices ``Gb`` of the groups summed per
-        element, against the element's fluid energy (the velocity block of ``Kcut``)."""
+        element, against the element's fluid energy (the velocity block of ``Kcut``).
+
+        With ``E' = E + s R R^t`` (the rigid motions ``R`` lifted out of the kernel) and its
+        Cholesky factor ``L``, ``lambda_T = max eig(L^-1 G_T L^-t)`` (``_pencil_max``, compiled).  An
+        element whose factor has a pivot below ``1e-12`` of the largest (a sliver's round-off) takes
+        the eigen-decomposition of ``E'`` with its eigenvalues floored there instead.  ``bound``:
+        where ``trace(L^-1 G_T L^-t) < bound``, ``lambda_T`` is below it too and that trace is
+        returned instead (all ``_gamma`` needs to know of such an element)."""
         kv = len(self.vel_loc)
         mu = self.fluid.mu
         pos = np.searchsorted(cut, el)  # each group's cut element
@@ -374,10 +438,19 @@ class CutFEMMethod:
         E = Kcut[ue][:, :kv, :kv] / (2 * mu)
         Rm = self._rigid_modes()[self.fluid.smesh.etype[cut[ue]]]
         s = np.abs(np.trace(E, axis1=1, axis2=2)) / kv
-        d, Q = np.linalg.eigh(E + s[:, None, None] * (Rm @ Rm.transpose(0, 2, 1)))
-        d = np.maximum(d, 1e-12 * d[:, -1:])  # round-off of int_T - int_{T∩B_h} on tiny fluid parts
-        W = Q / np.sqrt(d)[:, None, :]
-        return np.linalg.eigvalsh(W.transpose(0, 2, 1) @ GT @ W)[:, -1], inv
+        Ep = E + s[:, None, None] * (Rm @ Rm.transpose(0, 2, 1))
+        lam = np.empty(len(ue))
+        if self.from_scratch:
+            bad = np.arange(len(ue))
+        else:
+            ok = _pencil_max(np.ascontiguousarray(Ep), np.ascontiguousarray(GT), -1.0 if bound is None else bound, lam)
+            bad = np.nonzero(~ok)[0]
+        if bad.size:
+            d, Q = np.linalg.eigh(Ep[bad])
+            d = np.maximum(d, 1e-12 * d[:, -1:])  # round-off of int_T - int_{T∩B_h} on tiny fluid parts
+            W = Q / np.sqrt(d)[:, None, :]
+            lam[bad] = np.linalg.eigvalsh(W.transpose(0, 2, 1) @ GT[bad] @ W)[:, -1]
+        return lam, inv
 
     def _rigid_modes(self):
         """Orthonormal bases (n_types, kv, 3) of the rigid motions of each element type: the kernel
@@ -555,15 +628,18 @@ class CutFEMMethod:
         nit = self._nitsche(particles, arcs, Kcut, cut)
         el, owner, M, f = nit
         kv = len(self.vel_loc) + 3
-        # element-local parts: inside elements removed, cut elements' fluid part, Nitsche fluid block
+        active_el, act_node, fixed, fixed_vals = self._constraints(inside, cut)
+        # the fixed operator, changed on the band that moves: the inside elements with an active vertex
+        # removed (the others couple only unknowns that are fixed at 0 and left out of the system; their
+        # rows, never a wall's, are not used), the cut elements' fluid part, the Nitsche fluid block
+        ring = inside if self.from_scratch else inside[act_node[F.edofs[inside, -3:] - 2 * F.nv].any(axis=1)]
         fluid_data = F.data.copy()
-        scatter_add(fluid_data, F.elem_idx[inside], -F.C_loc[et[inside]])
+        scatter_add(fluid_data, F.elem_idx[ring], -F.C_loc[et[ring]])
         scatter_add(fluid_data, F.elem_idx[cut], Ccut - F.C_loc[et[cut]])
         scatter_add(fluid_data, F.elem_idx[el], M[:, :kv, :kv])
         g = np.concatenate([F.edofs[el], nf + 3 * owner[:, None] + np.arange(3)[None, :]], axis=1)
         b = np.bincount(g.ravel(), weights=f.ravel(), minlength=N).astype(float)
         ghost_fid = self._ghost_faces(cut, inside)
-        active_el, act_node, fixed, fixed_vals = self._constraints(inside, cut)
         cutq.active = np.nonzero(active_el)[0]
         full_b = b.copy()
         A, b, full_A, x0, free = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)

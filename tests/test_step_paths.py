@@ -1,0 +1,85 @@
+"""The default cut-FEM step against the same step assembled without its shortcuts.
+
+The default path removes from the fixed operator only the inside elements next to the fluid
+(the others couple unknowns fixed at 0 and left out of the system) and takes ``lambda_T`` from
+a Cholesky factor; ``CutFEMMethod.from_scratch`` removes every inside element and takes every
+``lambda_T`` from an eigen-decomposition.  On a dense, sheared suspension over several steps
+with contacts, both give the same particle velocities and wall reactions to 1e-10 of their
+largest.  The cut geometry of the default path (all disks in one compiled pass) equals each
+disk's own to 1e-15 per moment; on this configuration, where the system amplifies a last-bit
+change of the moments to 2e-10 of the velocities, the two geometries give velocities within
+1e-9 (round-off, not a difference of method: a random relative perturbation of 1e-15 of the
+per-disk moments moves them by 1.7e-10)."""
+
+import numpy as np
+import pytest
+
+from squirm import scenes as S
+from squirm.contact import Contacts
+from squirm.rheology import eta_app
+from squirm.scenes import Common, build_method
+from squirm.stepper import Simulation
+
+
+def _scene(beta):
+    c = Common(grid=100, radius=0.05, beta=beta, seed=1, solver="pardiso")
+    return c, S.rheometer(c, n=36)  # area fraction 0.28 in the sheared channel
+
+
+@pytest.mark.parametrize("beta", [0.0, -2.0])
+def test_default_step_equals_the_from_scratch_assembly_over_steps_with_contacts(beta):
+    c, sc = _scene(beta)
+    fast = build_method(sc.box, c)
+    ref = build_method(sc.box, c)
+    ref.from_scratch = True
+    contacts = Contacts(h=c.margin)
+    sim = Simulation(sc.box, sc.particles, fast, 0.02, project=contacts)
+    worst, active = 0.0, 0
+    for _ in range(4):
+        P = sim.particles.copy()
+        a = sim.step().solution
+        b = ref.solve(P)
+        Va, Vb = np.c_[a.v, a.omega], np.c_[b.v, b.omega]
+        worst = max(worst, np.abs(Va - Vb).max() / np.abs(Vb).max())
+        ea, eb = eta_app(fast.fluid, a.reaction, sc.box), eta_app(ref.fluid, b.reaction, sc.box)
+        assert abs(ea - eb) < 1e-10 * abs(eb)
+        active += contacts.active
+    assert active > 0  # the contact projection acted
+    assert worst < 1e-10
+
+
+def test_compiled_cut_geometry_equals_each_disks_own():
+    """``cutcell.disks_moments`` (all disks, compiled) against ``disk_quadrature(moments=True)``
+    per disk: the same inside and cut elements and segments, moments to 1e-15 per element, and
+    the same velocities to round-off of this configuration (module docstring)."""
+    from squirm.fem.cutcell import disk_quadrature, disks_moments
+
+    c, sc = _scene(0.0)
+    m = build_method(sc.box, c)
+    F, P = m.fluid, sc.particles
+    fast = disks_moments(F.smesh, F.V, F.area, P.x, P.R, m.m)
+    own = [disk_quadrature(F.smesh, F.V, F.area, x, P.R, "subcell", m.m, moments=True) for x in P.x]
+    for a, b in zip(fast, own):
+        for k in ("inside", "cut", "seg_elem", "seg_centre"):
+            assert np.array_equal(getattr(a, k), getattr(b, k)), k
+        assert np.abs(a.seg_lam - b.seg_lam).max() < 1e-15
+        assert abs(a.area - b.area) < 1e-15 * b.area
+    ca = m._cut_moments(fast, np.unique(np.concatenate([q.cut for q in fast])))
+    cb = m._cut_moments(own, np.unique(np.concatenate([q.cut for q in own])))
+    assert np.array_equal(ca.el, cb.el)
+    assert np.abs(ca.M - cb.M).max() < 1e-15 * np.abs(cb.M).max()
+    va = m.solve(P)
+    orig = m._cut_geometry
+
+    def per_disk(particles, points=None):
+        from squirm.fem.arcs import segment_quadrature
+
+        arcs = [segment_quadrature(q, F.V, F.G, m.n_gauss) for q in own]
+        return own, arcs, np.unique(np.concatenate([q.inside for q in own])), np.unique(
+            np.concatenate([q.cut for q in own]))
+
+    m._cut_geometry = per_disk
+    vb = m.solve(P)
+    m._cut_geometry = orig
+    Va, Vb = np.c_[va.v, va.omega], np.c_[vb.v, vb.omega]
+    assert np.abs(Va - Vb).max() < 1e-9 * np.abs(Vb).max()
