@@ -1,20 +1,19 @@
 """One step of a scene at this tree against the same step at another commit, in the same run (JSON).
 
-The baseline commit is checked out as a git worktree (``--baseline``, default the session's
-start ``814b70b``), and ``benchmarks/step.py --scene-row ROW`` of each tree runs in its own
-process with that tree first on ``PYTHONPATH``, alternately ``--alternate`` times each, so
+The baseline commit is checked out as a git worktree (``--baseline``: the main of before the
+incremental cut-FEM step, ``eafb6c4``, by default), and ``benchmarks/step.py --scene-row ROW``
+of each tree runs in its own process with that tree first on ``PYTHONPATH``, alternately ``--alternate`` times each, so
 that a shared, noisy machine loads both alike.  Reported: each run's full step, phases, peak
 memory and particle velocities; the medians per tree; the ratios baseline / this tree; the
 largest relative difference of the particle velocities (step 0, same configuration).
 
 Usage: ``OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python
-benchmarks/step_vs_commit.py [--baseline 814b70b] [--row rheometer,auto,pardiso,2]
+benchmarks/step_vs_commit.py [--baseline eafb6c4] [--row rheometer,auto,pardiso,2]
 [--alternate 2]``.  The thread count is the environment's (one thread: campaign mode).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -23,6 +22,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from _common import emit, parser
 
 HERE = Path(__file__).resolve().parent.parent
 
@@ -37,12 +37,13 @@ def _row(tree: Path, row: str) -> dict:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--baseline", default="814b70b", help="the commit to compare against")
+    ap = parser(__doc__)
+    ap.add_argument("--baseline", default="eafb6c4", help="the commit to compare against")
     ap.add_argument("--row", default="rheometer,auto,pardiso,2", help="scene,grid,solver,repeat of step.py")
     ap.add_argument("--alternate", type=int, default=2, help="runs of each tree, alternating")
     a = ap.parse_args()
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=HERE).stdout.strip()
+    git = dict(capture_output=True, text=True, cwd=HERE)
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], **git).stdout.strip()
     dirty = bool(subprocess.run(["git", "status", "--porcelain", "squirm"], capture_output=True, text=True,
                                 cwd=HERE).stdout.strip())
     with tempfile.TemporaryDirectory() as d:
@@ -60,14 +61,14 @@ def main():
                "phases_s": {p: float(np.median([r["phases_s"][p] for r in v])) for p in v[0]["phases_s"]}}
            for k, v in runs.items()}
     Va, Vb = np.array(runs["this"][0]["V_step0"]), np.array(runs["baseline"][0]["V_step0"])
-    out = {"benchmark": "step_vs_commit", "row": a.row, "baseline": a.baseline, "this": head + ("+dirty" if dirty else ""),
+    out = {"row": a.row, "baseline": a.baseline, "this": head + ("+dirty" if dirty else ""),
            "threads": os.environ.get("MKL_NUM_THREADS", "all"), "alternate": a.alternate, "median": med,
            "ratio_step_baseline_to_this": med["baseline"]["step_s"] / med["this"]["step_s"],
            "ratio_memory_baseline_to_this": med["baseline"]["peak_memory_GB"] / med["this"]["peak_memory_GB"],
            "max_rel_velocity_difference": float(np.abs(Va - Vb).max() / np.abs(Vb).max()),
            "runs": {k: [{key: r[key] for key in ("step_s", "phases_s", "peak_memory_GB", "perturbed_pivots",
                                                  "max_residual")} for r in v] for k, v in runs.items()}}
-    print(json.dumps(out, indent=1))
+    emit("step_vs_commit", **out)
 
 
 if __name__ == "__main__":
