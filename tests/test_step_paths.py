@@ -83,3 +83,20 @@ def test_compiled_cut_geometry_equals_each_disks_own():
     m._cut_geometry = orig
     Va, Vb = np.c_[va.v, va.omega], np.c_[vb.v, vb.omega]
     assert np.abs(Va - Vb).max() < 1e-9 * np.abs(Vb).max()
+
+
+def test_compiled_interface_sums_equal_the_array_path_bit_for_bit():
+    """The P2 interface terms summed in one compiled pass, each point's factors formed in place,
+    against ``_interface_factors`` (arrays) + ``_group_sums``: the same operations, so the same
+    bits, for pullers and pushers."""
+    c, sc = _scene(-1.0)
+    m = build_method(sc.box, c)
+    P = sc.particles
+    disks, arcs, inside, cut = m._cut_geometry(P)
+    Kcut = m._fluid_part_of_cut_elements(disks, cut, moments=m._cut_moments(disks, cut))
+    fused = m._nitsche(P, arcs, Kcut, cut)
+    m.p2 = False  # the array path (the element's basis stays P2)
+    arrays = m._nitsche(P, arcs, Kcut, cut)
+    m.p2 = True
+    for a, b in zip(fused, arrays):
+        assert np.array_equal(a, b)

@@ -52,28 +52,82 @@ P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
 
 
 @numba.njit(cache=True)
+def _accumulate(g, wq, Tq, Sq, u0, u1, kv, boundary, Mp, M, fp, f, Gb):  # pragma: no cover - compiled
+    """One point's products into group ``g`` (upper halves; ``_mirror`` fills the lower ones)."""
+    nl = Tq.shape[0]
+    for i in range(nl):
+        t0, t1 = wq * Tq[i, 0], wq * Tq[i, 1]
+        s0, s1 = wq * Sq[i, 0], wq * Sq[i, 1]
+        fp[g, i] += t0 * u0 + t1 * u1
+        f[g, i] -= s0 * u0 + s1 * u1
+        for j in range(i, nl):
+            Tj0, Tj1, Sj0, Sj1 = Tq[j, 0], Tq[j, 1], Sq[j, 0], Sq[j, 1]
+            Mp[g, i, j] += t0 * Tj0 + t1 * Tj1
+            M[g, i, j] -= s0 * Tj0 + s1 * Tj1 + t0 * Sj0 + t1 * Sj1
+            if boundary and j < kv:
+                Gb[g, i, j] += s0 * Sj0 + s1 * Sj1
+
+
+@numba.njit(cache=True)
+def _mirror(g, nl, kv, boundary, Mp, M, Gb):  # pragma: no cover - compiled
+    for i in range(nl):  # the symmetric lower halves
+        for j in range(i + 1, nl):
+            Mp[g, j, i] = Mp[g, i, j]
+            M[g, j, i] = M[g, i, j]
+            if boundary and j < kv:
+                Gb[g, j, i] = Gb[g, i, j]
+
+
+@numba.njit(cache=True)
 def _group_sums_kernel(T, S, us, w, start, sizes, kv, boundary, Mp, M, fp, f, Gb):  # pragma: no cover - compiled
     nl = T.shape[1]
     for g in range(start.size):
         for q in range(start[g], start[g] + sizes[g]):
-            wq, u0, u1 = w[q], us[q, 0], us[q, 1]
-            for i in range(nl):
-                t0, t1 = wq * T[q, i, 0], wq * T[q, i, 1]
-                s0, s1 = wq * S[q, i, 0], wq * S[q, i, 1]
-                fp[g, i] += t0 * u0 + t1 * u1
-                f[g, i] -= s0 * u0 + s1 * u1
-                for j in range(i, nl):
-                    Tj0, Tj1, Sj0, Sj1 = T[q, j, 0], T[q, j, 1], S[q, j, 0], S[q, j, 1]
-                    Mp[g, i, j] += t0 * Tj0 + t1 * Tj1
-                    M[g, i, j] -= s0 * Tj0 + s1 * Tj1 + t0 * Sj0 + t1 * Sj1
-                    if boundary and j < kv:
-                        Gb[g, i, j] += s0 * Sj0 + s1 * Sj1
-        for i in range(nl):  # the symmetric lower halves
-            for j in range(i + 1, nl):
-                Mp[g, j, i] = Mp[g, i, j]
-                M[g, j, i] = M[g, i, j]
-                if boundary and j < kv:
-                    Gb[g, j, i] = Gb[g, i, j]
+            _accumulate(g, w[q], T[q], S[q], us[q, 0], us[q, 1], kv, boundary, Mp, M, fp, f, Gb)
+        _mirror(g, nl, kv, boundary, Mp, M, Gb)
+
+
+@numba.njit(cache=True)
+def _p2_group_sums_kernel(lam, G, r, n, us, w, start, sizes, mu, boundary, Mp, M, fp, f, Gb):  # pragma: no cover
+    """``_group_sums_kernel`` of the P2 element with each point's factors ``T`` and ``S`` formed in
+    place (``_interface_factors``'s formulas, operation for operation: the same numbers)."""
+    sq2 = np.sqrt(2.0)
+    kv, nl = 12, 18
+    Tq = np.zeros((nl, 2))
+    Sq = np.zeros((nl, 2))
+    sv = np.empty(6)
+    gv = np.empty((6, 2))
+    for g in range(start.size):
+        for q in range(start[g], start[g] + sizes[g]):
+            e = q  # G is gathered per point
+            for a in range(3):
+                la = lam[q, a]
+                sv[a] = la * (2 * la - 1)
+                for d in range(2):
+                    gv[a, d] = (4 * la - 1) * G[e, a, d]
+            for k in range(3):
+                a, b = k, (k + 1) % 3  # the edges (01), (12), (20)
+                sv[3 + k] = 4 * lam[q, a] * lam[q, b]
+                for d in range(2):
+                    gv[3 + k, d] = 4 * (lam[q, b] * G[e, a, d] + lam[q, a] * G[e, b, d])
+            n0, n1 = n[q, 0], n[q, 1]
+            for k in range(6):
+                gx, gy = gv[k, 0], gv[k, 1]
+                Tq[k, 0], Tq[k, 1] = sv[k], 0.0
+                Tq[6 + k, 0], Tq[6 + k, 1] = 0.0, sv[k]
+                dxy = (gy / sq2) / sq2  # D stored as (xx, yy, sqrt2 xy)
+                Sq[k, 0] = 2 * mu * (gx * n0 + dxy * n1)
+                Sq[k, 1] = 2 * mu * (dxy * n0 + 0.0 * n1)
+                dxy = (gx / sq2) / sq2
+                Sq[6 + k, 0] = 2 * mu * (0.0 * n0 + dxy * n1)
+                Sq[6 + k, 1] = 2 * mu * (dxy * n0 + gy * n1)
+            for a in range(3):
+                Sq[kv + a, 0] = -lam[q, a] * n0
+                Sq[kv + a, 1] = -lam[q, a] * n1
+            Tq[kv + 3, 0], Tq[kv + 4, 1] = -1.0, -1.0
+            Tq[kv + 5, 0], Tq[kv + 5, 1] = r[q, 1], -r[q, 0]
+            _accumulate(g, w[q], Tq, Sq, us[q, 0], us[q, 1], kv, boundary, Mp, M, fp, f, Gb)
+        _mirror(g, nl, kv, boundary, Mp, M, Gb)
 
 
 @numba.njit(cache=True)
@@ -249,8 +303,9 @@ class CutFEMMethod:
         self._nd = None  # the mesh data of ``_elimination_order`` (``pardiso-grid``), built on first use
         self._dof_ends = None  # each fluid DOF's graph vertex and edge ends (``_metis_order``)
         self.pointwise = False  # cut elements from the per-point products (the benchmarks' naive path)
-        # True: the fixed operator changed on every inside element, not only those next to the fluid, and every
-        # lambda_T by eigen-decomposition: the assembly the tests hold the default path's shortcuts to
+        # True: the fixed operator changed on every inside element, not only those next to the fluid, the interface
+        # factors as arrays (``_interface_factors``) and every lambda_T by eigen-decomposition: the assembly the
+        # tests hold the default path's shortcuts to
         self.from_scratch = False
         self.solver = None
         self._pattern = None
@@ -379,6 +434,17 @@ class CutFEMMethod:
         start = np.concatenate([[0], np.nonzero(np.diff(key))[0] + 1])
         ng, nq = len(start), len(key)
         sizes = np.diff(np.append(start, nq))
+        if self.p2 and not self.from_scratch:  # one compiled pass, the factors formed point by point
+            elem, lam, w, ang, r, n, own = pts
+            boundary = self.gamma_local is not None
+            Mp, M = np.zeros((ng, nl, nl)), np.zeros((ng, nl, nl))
+            fp, f = np.zeros((ng, nl)), np.zeros((ng, nl))
+            Gb = np.zeros((ng, kv, kv) if boundary else (0, kv, kv))
+            _p2_group_sums_kernel(lam, np.ascontiguousarray(F.G[elem]), r, n, self._slip(particles, ang, n, own), w,
+                                  start, sizes, F.mu, boundary, Mp, M, fp, f, Gb)
+            Mp, fp = (F.mu / self.h) * Mp, (F.mu / self.h) * fp
+            Gb = (self.h / (2 * F.mu**2)) * Gb if boundary else None
+            return self._with_gamma(pts, start, Mp, M, fp, f, Gb, Kcut, cut)
         Mp, M = np.empty((ng, nl, nl)), np.empty((ng, nl, nl))  # penalty part (per unit gamma_N), the rest
         fp, f = np.empty((ng, nl)), np.empty((ng, nl))
         Gb = np.empty((ng, kv, kv)) if self.gamma_local is not None else None
@@ -392,6 +458,11 @@ class CutFEMMethod:
             for out, q in zip((Mp, M, fp, f, Gb), parts):
                 if out is not None:
                     out[g0:g1] = q
+        return self._with_gamma(pts, start, Mp, M, fp, f, Gb, Kcut, cut)
+
+    def _with_gamma(self, pts, start, Mp, M, fp, f, Gb, Kcut, cut):
+        """The groups' elements and particles, and their matrices and loads with the penalty part
+        times each group's Nitsche parameter (``_gamma``)."""
         el = pts[0][start]
         gamma = self._gamma(el, Gb, Kcut, cut)
         M += gamma[:, None, None] * Mp
@@ -485,12 +556,16 @@ class CutFEMMethod:
         T[:, kv + 4, 1] = -1.0
         T[:, kv + 5, 0] = r[:, 1]  # -(e_z x r) = -(-r_y, r_x)
         T[:, kv + 5, 1] = -r[:, 0]
-        # the slip at the radial projection, made tangential to the discrete interface
-        # so that int_Gamma_h u_s . n = 0 (the discrete problem stays compatible)
+        return T, S, self._slip(particles, ang, n, owner), w
+
+    @staticmethod
+    def _slip(particles, ang, n, owner):
+        """The slip ``u_s`` (nq, 2) at the radial projection of each interface point, made tangential
+        to the discrete interface so that ``int_Gamma_h u_s . n = 0`` (the discrete problem stays
+        compatible)."""
         us = slip(ang, particles.theta[owner], particles.alpha[owner], particles.beta[owner])
         tang = np.stack([-n[:, 1], n[:, 0]], axis=1)
-        us = np.einsum("qd,qd->q", us, tang)[:, None] * tang
-        return T, S, us, w
+        return np.einsum("qd,qd->q", us, tang)[:, None] * tang
 
     def _nitsche_points(self, particles, elem, lam, w, ang, r, n, owner, boundary: bool = True):
         """The interface terms' integrands times the weights, per point (each point its own
