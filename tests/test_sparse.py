@@ -3,7 +3,7 @@
 import numpy as np
 import scipy.sparse as sp
 
-from squirm.fem.sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symmetric_matvec
+from squirm.fem.sparse import coo_to_csr, merge_upper, scatter_add, stencil_upper, symmetric_matvec
 
 
 def test_coo_to_csr_sums_duplicates_and_sorts_like_scipy():
@@ -37,28 +37,27 @@ def test_merge_upper_is_the_upper_triangle_of_the_kept_rows_and_columns():
     assert np.abs(symmetric_matvec(U, x) - S @ x).max() < 1e-12
 
 
-def test_scatter_and_stencil_triplets():
+def test_scatter_add_sums_repeated_indices():
     out = np.zeros(5)
     scatter_add(out, np.array([[0, 1], [1, 4]]), np.array([[1.0, 2.0], [3.0, 4.0]]))
     assert out.tolist() == [1.0, 5.0, 0.0, 0.0, 4.0]
-    nodes = np.array([[0, 2]])
-    M = np.array([[[1.0, 2.0], [3.0, 4.0]]])
-    r, c, v = stencil_triplets([(nodes, [0, 10], M)])
-    assert r.tolist() == [0, 0, 2, 2, 10, 10, 12, 12] and c.tolist() == [0, 2, 0, 2, 10, 12, 10, 12]
-    assert v.tolist() == [1.0, 2.0, 3.0, 4.0] * 2
 
 
-def test_upper_stencil_triplets_after_a_head_give_the_upper_triangle_of_the_symmetric_sum():
+def test_stencil_upper_is_the_upper_triangle_of_the_symmetric_sum_with_its_summation_order():
+    """``stencil_upper`` against SciPy's COO -> CSR of every local entry (the upper triangle), and
+    bit for bit against ``coo_to_csr`` of the upper triplets in face order (the sums it replaces)."""
     rng = np.random.default_rng(3)
     nodes = rng.choice(40, size=(30, 4), replace=True)  # repeated nodes within a face too
     M = rng.standard_normal((30, 4, 4))
     M = M + M.transpose(0, 2, 1)
-    head = (np.array([1, 5]), np.array([7, 5]), np.array([0.5, -2.0]))
-    full = coo_to_csr(90, *stencil_triplets([(nodes, [0, 45], M)]))
-    up = coo_to_csr(90, *stencil_triplets([(nodes, [0, 45], M)], upper=True, head=head))
-    hd = sp.csr_matrix((head[2], (head[0], head[1])), shape=(90, 90))
-    assert np.abs((up - hd - sp.triu(full)).toarray()).max() < 1e-13
-    assert (sp.tril(up, -1).nnz == 0)
+    up = stencil_upper(nodes, M, 40)
+    rows, cols = np.repeat(nodes, 4, axis=1).ravel(), np.tile(nodes, (1, 4)).ravel()
+    full = sp.coo_matrix((M.ravel(), (rows, cols)), shape=(40, 40)).tocsr()
+    assert np.abs((up - sp.triu(full)).toarray()).max() < 1e-13 and sp.tril(up, -1).nnz == 0
+    keep = cols >= rows
+    ref = coo_to_csr(40, rows[keep], cols[keep], M.ravel()[keep])
+    assert np.array_equal(up.indptr, ref.indptr) and np.array_equal(up.indices, ref.indices)
+    assert np.array_equal(up.data, ref.data)
 
 
 def test_element_pattern_is_scipys_pattern_of_the_element_stencils():
@@ -81,3 +80,13 @@ def test_element_pattern_is_scipys_pattern_of_the_element_stencils():
     assert np.array_equal(positions(indptr, indices, rows, cols), elem_idx.ravel())
     missing = np.setdiff1d(np.arange(n), indices[indptr[0]:indptr[1]])
     assert (positions(indptr, indices, np.zeros(len(missing), dtype=int), missing) == -1).all()
+
+
+def test_concat_columns_is_the_sum_and_keeps_stored_zeros():
+    from squirm.fem.sparse import concat_columns
+
+    a = sp.csr_matrix((np.array([1.0, 0.0, 2.0]), np.array([0, 2, 1]), np.array([0, 2, 2, 3])), shape=(3, 6))
+    b = sp.csr_matrix((np.array([3.0, 0.0, 4.0]), np.array([4, 3, 5]), np.array([0, 1, 3, 3])), shape=(3, 6))
+    c = concat_columns(a, b)
+    assert np.array_equal(c.toarray(), (a + b).toarray())
+    assert c.nnz == 6 and c.has_sorted_indices  # the stored zeros stay in the pattern

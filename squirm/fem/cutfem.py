@@ -46,7 +46,7 @@ from .faces import GAUSS2, interior_faces, p1_jumps, p2_jumps
 from .fluid import R_IDX, FluidOperator, local_saddle
 from .solution import FlowSolution
 from .solvers import Pardiso, make_solver, resolved_solver
-from .sparse import coo_to_csr, merge_upper, scatter_add, stencil_triplets, symmetric_matvec
+from .sparse import concat_columns, coo_to_csr, merge_upper, scatter_add, stencil_upper, symmetric_matvec
 
 P1 = np.array([0, 1, 2, 3, 4, 5])  # P1 velocity DOFs in the 8-vector
 
@@ -613,11 +613,27 @@ class CutFEMMethod:
             U = Pm * (self.gamma_u * mu * h)
         return [-self.gamma_p * h**3 / mu * Pm, U]
 
-    def _ghost(self, fid, upper: bool = False, head=None):
-        """COO triplets of the ghost penalties on faces ``fid`` (``sparse.stencil_triplets``:
-        ``upper`` only the upper triangle, after the triplets ``head``)."""
-        parts = [(nodes[fid], offs, M) for (nodes, offs), M in zip(self.face_stencils(), self._ghost_local(fid))]
-        return stencil_triplets(parts, upper=upper, head=head)
+    def _ghost_upper(self, fid, N: int) -> sp.csr_matrix:
+        """The upper triangle (N x N CSR) of the ghost penalties on faces ``fid``: each stencil of
+        ``face_stencils`` summed once on its nodes (``sparse.stencil_upper``), then placed at each of
+        its DOF offsets (the blocks of the pressure and the two velocity components are disjoint)."""
+        ptr, idx, val = [np.zeros(1, dtype=np.int64)], [], []
+        at = 0  # the next row not yet covered
+        blocks = []
+        nodes_of = (self.fluid.nr, self.fluid.nv)  # the pressure's nodes (vertices), the velocity's
+        for (nodes, offs), M, n in zip(self.face_stencils(), self._ghost_local(fid), nodes_of):
+            U = stencil_upper(nodes[fid], M, n)
+            blocks += [(off, U) for off in offs]
+        nnz = 0
+        for off, U in sorted(blocks, key=lambda b: b[0]):
+            ptr.append(np.full(off - at, nnz, dtype=np.int64))  # rows between the blocks: empty
+            ptr.append(U.indptr[1:] + nnz)
+            idx.append(U.indices.astype(np.int64) + off)
+            val.append(U.data)
+            nnz += U.nnz
+            at = off + U.shape[0]
+        ptr.append(np.full(N - at, nnz, dtype=np.int64))
+        return sp.csr_matrix((np.concatenate(val), np.concatenate(idx), np.concatenate(ptr)), shape=(N, N))
 
     # -- solve -------------------------------------------------------------
     def _constraints(self, inside, cut):
@@ -670,7 +686,7 @@ class CutFEMMethod:
         head = (np.concatenate([np.repeat(gf, 3, axis=1).ravel(), gr[:, iu].ravel()]),
                 np.concatenate([np.tile(gr, (1, kf)).ravel(), gr[:, ju].ravel()]),
                 np.concatenate([M[:, :kf, kf:].ravel(), M[:, kf + iu, kf + ju].ravel()]))
-        extra = coo_to_csr(N, *self._ghost(ghost_fid, upper=True, head=head))
+        extra = concat_columns(self._ghost_upper(ghost_fid, N), coo_to_csr(N, *head))  # fluid, then rigid columns
         gvec = np.zeros(N)
         gvec[fixed] = fixed_vals
         b = b - symmetric_matvec(extra, gvec)

@@ -83,45 +83,6 @@ def symmetric_matvec(U: sp.csr_matrix, x: np.ndarray, diag: np.ndarray | None = 
 
 
 @numba.njit(cache=True)
-def _stencil_triplets(g0, off, M, upper, rows, cols, vals, start):  # pragma: no cover - compiled
-    nfc, k = g0.shape
-    w = start
-    for f in range(nfc):
-        for a in range(k):
-            ra = g0[f, a] + off
-            for b in range(k):
-                cb = g0[f, b] + off
-                if upper and cb < ra:
-                    continue
-                rows[w] = ra
-                cols[w] = cb
-                vals[w] = M[f, a, b]
-                w += 1
-    return w
-
-
-def stencil_triplets(parts, upper: bool = False, head=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """COO triplets of local matrices ``M`` (nf, k, k) on the DOFs ``nodes + off`` (nf, k), for
-    every ``(nodes, offsets, M)`` of ``parts``, concatenated after the triplets ``head = (rows,
-    cols, vals)`` if given (one allocation, no concatenation of ~1e7 entries); ``upper``: only
-    the entries with column >= row (the upper triangle of symmetric ``M``)."""
-    h = 0 if head is None else len(head[0])
-    total = h + sum(len(offs) * M.size for _, offs, M in parts)
-    rows = np.empty(total, dtype=np.int64)
-    cols = np.empty(total, dtype=np.int64)
-    vals = np.empty(total)
-    if head is not None:
-        rows[:h], cols[:h], vals[:h] = head
-    w = h
-    for nodes, offs, M in parts:
-        g0 = np.ascontiguousarray(nodes, dtype=np.int64)
-        Mc = np.ascontiguousarray(M, dtype=np.float64)
-        for off in offs:
-            w = _stencil_triplets(g0, int(off), Mc, upper, rows, cols, vals, w)
-    return rows[:w], cols[:w], vals[:w]
-
-
-@numba.njit(cache=True)
 def _coo_to_csr(n, rows, cols, vals):  # pragma: no cover - compiled
     cnt = np.zeros(n + 1, np.int64)
     for k in range(rows.size):
@@ -273,3 +234,86 @@ def scatter_typed(nnz: int, elem_idx: np.ndarray, etype: np.ndarray, loc: np.nda
     out = np.zeros(nnz)
     _scatter_typed(out, elem_idx, np.ascontiguousarray(etype, dtype=np.int64), np.ascontiguousarray(loc, np.float64))
     return out
+
+
+@numba.njit(cache=True)
+def _stencil_rows(nodes, M, n, count_only, indptr, indices, data):  # pragma: no cover - compiled
+    nfc, k = nodes.shape
+    start = np.zeros(n + 1, np.int64)  # the (face, local row) incidences of each node, in input order
+    for f in range(nfc):
+        for a in range(k):
+            start[nodes[f, a] + 1] += 1
+    for i in range(n):
+        start[i + 1] += start[i]
+    fill = start[:-1].copy()
+    inc = np.empty(start[n], np.int64)
+    for f in range(nfc):
+        for a in range(k):
+            r = nodes[f, a]
+            inc[fill[r]] = f * k + a
+            fill[r] += 1
+    mark = np.full(n, -1, np.int64)
+    pos = np.zeros(n, np.int64)  # where a column of the current row was written
+    for r in range(n):
+        w = 0 if count_only else indptr[r]
+        w0 = w
+        for t in range(start[r], start[r + 1]):
+            f, a = inc[t] // k, inc[t] % k
+            for b in range(k):
+                c = nodes[f, b]
+                if c < r:
+                    continue
+                if mark[c] != r:
+                    mark[c] = r
+                    if not count_only:
+                        pos[c] = w
+                        indices[w] = c
+                        data[w] = M[f, a, b]
+                    w += 1
+                elif not count_only:
+                    data[pos[c]] += M[f, a, b]
+        if count_only:
+            indptr[r + 1] = w
+        else:  # sort the row's columns (few), carrying the values
+            for i in range(w0 + 1, w):
+                c, v = indices[i], data[i]
+                j = i - 1
+                while j >= w0 and indices[j] > c:
+                    indices[j + 1], data[j + 1] = indices[j], data[j]
+                    j -= 1
+                indices[j + 1], data[j + 1] = c, v
+
+
+def stencil_upper(nodes: np.ndarray, M: np.ndarray, n: int) -> sp.csr_matrix:
+    """The upper triangle (n x n CSR, sorted columns) of ``sum_f`` of the local matrices ``M[f]``
+    (nf, k, k, symmetric) on the nodes ``nodes[f]`` (nf, k): what ``coo_to_csr`` makes of the
+    triplets ``(nodes[f, a], nodes[f, b], M[f, a, b])`` with column >= row in face order, the same
+    sums in the same order, but built row by row from each node's (face, local row) incidences,
+    with no list of the triplets (1e7 for the ghost faces of the 30 % rheometer)."""
+    g0 = np.ascontiguousarray(nodes, dtype=np.int64)
+    Mc = np.ascontiguousarray(M, dtype=np.float64)
+    indptr = np.zeros(n + 1, np.int64)
+    z = np.zeros(0)
+    _stencil_rows(g0, Mc, n, True, indptr, np.zeros(0, np.int64), z)
+    np.cumsum(indptr, out=indptr)
+    indices = np.empty(indptr[-1], np.int64)
+    data = np.empty(indptr[-1])
+    _stencil_rows(g0, Mc, n, False, indptr, indices, data)
+    return sp.csr_matrix((data, indices.astype(np.int32), indptr), shape=(n, n))
+
+
+def concat_columns(a: sp.csr_matrix, b: sp.csr_matrix) -> sp.csr_matrix:
+    """``a + b`` for CSR matrices of the same shape whose columns in each row are disjoint, all of
+    ``a``'s before ``b``'s (the fluid and the rigid columns of a row): each row is ``a``'s entries,
+    then ``b``'s, with no arithmetic and every stored entry kept (SciPy's ``+`` drops exact zeros,
+    which would change the pattern the elimination order is computed on)."""
+    ra = np.repeat(np.arange(a.shape[0]), np.diff(a.indptr))
+    rb = np.repeat(np.arange(b.shape[0]), np.diff(b.indptr))
+    ptr = a.indptr.astype(np.int64) + b.indptr
+    n = int(ptr[-1])
+    idx, val = np.empty(n, dtype=np.int32), np.empty(n)
+    pa = np.arange(a.nnz) + b.indptr[ra]
+    pb = np.arange(b.nnz) + a.indptr[rb + 1]
+    idx[pa], idx[pb] = a.indices, b.indices
+    val[pa], val[pb] = a.data, b.data
+    return sp.csr_matrix((val, idx, ptr), shape=a.shape)
