@@ -690,7 +690,8 @@ class CutFEMMethod:
         gvec = np.zeros(N)
         gvec[fixed] = fixed_vals
         b = b - symmetric_matvec(extra, gvec)
-        b[:nf] -= fluid @ gvec
+        near = F.lift_rows  # the rows a prescribed value reaches: elsewhere fluid @ gvec is 0
+        b[near] -= fluid[near] @ gvec
         keep = np.ones(N, dtype=bool)
         keep[fixed] = False
         U = merge_upper(N, fluid, extra, keep)
@@ -810,7 +811,9 @@ class CutFEMMethod:
         t0 = time.perf_counter()
         nv = F.nv
         fluid, extra = full_A
-        reaction = fluid @ x + symmetric_matvec(extra, x)[:nf] - full_b[:nf]
+        rows = F.constraints.dofs  # the walls' rows (and the pins'): all the reactions are read at
+        reaction = np.zeros(nf)
+        reaction[rows] = fluid[rows] @ x + symmetric_matvec(extra, x)[rows] - full_b[rows]
         if self.p2:
             u_b = None
         else:

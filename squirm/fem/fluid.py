@@ -271,10 +271,21 @@ class FluidOperator:
         c = np.zeros(self.n_dof, dtype=bool)
         c[self.constraints.dofs] = True
         self._free_entry = None
+        self._lift_rows = None
         self.diag_constrained = self.lookup(self.constraints.dofs, self.constraints.dofs)
         self.is_constrained = c
         self.g = np.zeros(self.n_dof)
         self.g[self.constraints.dofs] = self.constraints.values
+
+    @property
+    def lift_rows(self) -> np.ndarray:
+        """The rows whose pattern meets a DOF with a nonzero prescribed value (the moving walls'):
+        the only rows where lifting those values into the load changes it."""
+        if self._lift_rows is None:
+            d = self.constraints.dofs[self.constraints.values != 0]
+            cols = [self.indices[self.indptr[k]:self.indptr[k + 1]] for k in d]  # the pattern is symmetric
+            self._lift_rows = np.unique(np.concatenate(cols)) if cols else np.zeros(0, dtype=np.int64)
+        return self._lift_rows
 
     @property
     def free_entry(self) -> np.ndarray:

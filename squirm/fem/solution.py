@@ -22,5 +22,6 @@ class FlowSolution:
     omega: np.ndarray
     constraint_error: np.ndarray
     residual: float
-    reaction: np.ndarray | None = None  # residual K u - f of every fluid row before the constraints (n_dof)
+    reaction: np.ndarray | None = None  # residual K u - f of the fluid rows before the constraints (n_dof; cut-FEM:
+    # the constrained rows, the walls' among them, and 0 elsewhere)
     timings: dict = field(default_factory=dict)
