@@ -220,9 +220,8 @@ class CutMoments:
 class CutSystem:
     """One configuration's system ``A x = b`` of its free unknowns ``free`` (every other unknown is
     fixed at its value in ``x0``; ``A`` the upper triangle, the symmetric matrix as PARDISO reads it), the
-    unconstrained operator
-    ``full_A`` = (fluid block, the upper triangle of the rest) and load ``full_b`` (wall reactions; exact on the rows
-    of unknowns of active elements, every wall's among them), and the geometry the post-processing uses."""
+    unconstrained operator's rows the reactions are read at, ``full_A`` = (the fluid block's rows of the constrained
+    DOFs, the upper triangle of the rest), the load ``full_b``, and the geometry the post-processing uses."""
 
     A: sp.csr_matrix
     b: np.ndarray
@@ -669,9 +668,10 @@ class CutFEMMethod:
     def _system(self, fluid_data, nit, ghost_fid, b, fixed, fixed_vals):
         """The system of the free unknowns ``(U, b)`` -- the upper triangle on the unknowns not
         fixed, in one merge (``sparse.merge_upper``), the fixed values lifted into ``b`` -- the
-        unconstrained operator as ``(fluid, extra)``: the fluid block with its data (all of it)
-        and the upper triangle of the rest (rigid couplings, ghost penalties; symmetric, so half
-        of its triplets suffice), for the wall reactions; ``x0``, the fixed values in the vector
+        unconstrained operator as ``(fluid rows, extra)``: the fluid block's rows of the constrained
+        DOFs (the walls' reactions; the rest of the fluid block is not kept, so that it is freed before
+        the factorisation) and the upper triangle of the rest (rigid couplings, ghost penalties;
+        symmetric, so half of its entries suffice); ``x0``, the fixed values in the vector
         of all unknowns, and ``free``, the unknowns of ``U``'s rows in order."""
         F = self.fluid
         nf = F.n_dof
@@ -695,7 +695,7 @@ class CutFEMMethod:
         keep = np.ones(N, dtype=bool)
         keep[fixed] = False
         U = merge_upper(N, fluid, extra, keep)
-        return U, b[keep], (fluid, extra), gvec, np.nonzero(keep)[0]
+        return U, b[keep], (fluid[F.constraints.dofs], extra), gvec, np.nonzero(keep)[0]
 
     def assemble(self, particles: Particles) -> CutSystem:
         """The constrained system of configuration ``particles`` and what its post-processing needs."""
@@ -813,7 +813,7 @@ class CutFEMMethod:
         fluid, extra = full_A
         rows = F.constraints.dofs  # the walls' rows (and the pins'): all the reactions are read at
         reaction = np.zeros(nf)
-        reaction[rows] = fluid[rows] @ x + symmetric_matvec(extra, x)[rows] - full_b[rows]
+        reaction[rows] = fluid @ x + symmetric_matvec(extra, x)[rows] - full_b[rows]
         if self.p2:
             u_b = None
         else:
