@@ -1,6 +1,7 @@
 """The cost of one time step, split by phase, with peak memory (JSON on stdout); the table of
 docs/performance.md is ``--accuracy-per-second``; ``--default-scenes`` times every scene at the
-grid ``--grid auto`` picks (docs/accuracy.md#choosing-the-grid---grid-auto).
+grid ``--grid auto`` picks (docs/accuracy.md#choosing-the-grid---grid-auto); ``--scaling``, how the
+step outside PARDISO and METIS grows with N and the grid.
 
 ``--accuracy-per-second``: the 30 % rheometer (450 disks of R = 0.015) and the biperiodic
 suspension at grid auto with each solver path, each row in its own process, the median of
@@ -316,6 +317,33 @@ def default_scenes(repeat: int) -> dict:
     return {"scenes": rows}
 
 
+SOLVER_PHASES = ("ordering", "factorize", "solve")  # METIS and PARDISO (its substitution and residual check)
+
+
+def outside_solver(row: dict) -> float:
+    """The step less METIS's order and PARDISO's analysis, factorisation and substitution."""
+    return row["step_s"] - sum(row["phases_s"].get(k, 0.0) for k in SOLVER_PHASES)
+
+
+def scaling(repeat: int) -> dict:
+    """How the step outside the solver grows: the 30 % rheometer's geometry (R = 0.015, seed 0)
+    with 150, 300 and 450 disks at its default grid, and 450 disks at grids 300, 400 and 500; the
+    biperiodic suspension (R = 0.0195) with 150 and 300 disks at its default grid.  Each row in its
+    own process, at the environment's thread count; fitted exponents against N and the unknowns."""
+    rows_n = [_scene_subprocess(f"rheometer,auto,pardiso,{repeat},{n},0.015") for n in (150, 300, 450)]
+    rows_g = [_scene_subprocess(f"rheometer,{g},pardiso,{repeat},450,0.015") for g in (300, 500)]
+    rows_g.insert(1, rows_n[-1])
+    rows_s = [_scene_subprocess(f"suspension,auto,pardiso,{repeat},{n},0.0195") for n in (150, 300)]
+    for r in rows_n + rows_g + rows_s:
+        r.pop("V_step0", None)
+        r["outside_solver_s"] = outside_solver(r)
+    return {"rheometer_vs_n": rows_n, "rheometer_vs_grid": rows_g, "suspension_vs_n": rows_s,
+            "exponent_outside_vs_n": fit_exponent([r["n"] for r in rows_n], [r["outside_solver_s"] for r in rows_n]),
+            "exponent_outside_vs_dof": fit_exponent([r["n_dof"] for r in rows_g],
+                                                    [r["outside_solver_s"] for r in rows_g]),
+            "exponent_step_vs_dof": fit_exponent([r["n_dof"] for r in rows_g], [r["step_s"] for r in rows_g])}
+
+
 def bench_qp(ns, R: float = 0.015, seed: int = 0, repeat: int = 5):
     """The contact QP alone against N: random placement, velocities that drive every near
     pair into contact within one step (so every gap is a constraint and many are active)."""
@@ -397,6 +425,8 @@ def main():
     ap.add_argument("--issue", action="store_true",
                     help="the scaling table: N and grid at grid 350 / N = 150, the contact QP alone, fitted exponents")
     ap.add_argument("--cache", default=None, help="directory keeping finished suspension rows (resume)")
+    ap.add_argument("--scaling", action="store_true",
+                    help="the step outside PARDISO and METIS against N and the grid (rheometer, suspension)")
     ap.add_argument("--row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--default-scenes", action="store_true",
@@ -422,6 +452,9 @@ def main():
         return
     if a.issue:
         emit("step_issue", **meta, **issue_table(a))
+        return
+    if a.scaling:
+        emit("step_scaling", **meta, **scaling(a.repeat))
         return
     if a.n:
         rows = [_row_subprocess(int(g), int(n), a.method, a.radius, a.repeat, a.naive, a.cache)
