@@ -63,9 +63,10 @@ def keep_freed_memory() -> bool:
     By default glibc returns every block above its mmap threshold to the kernel on ``free``,
     so each step faults the same large arrays in again, 4 KiB at a time: a fifth of a 30 %
     rheometer step's CPU went to the kernel (research/step_performance/README.md).  ``mallopt(M_MMAP_MAX, 0)``
-    puts every block in the heap and
-    ``mallopt(M_TRIM_THRESHOLD, 2 GiB)`` keeps the heap's free top; the arithmetic is untouched
-    (bit-identical velocities), the peak memory grows (3.7 -> 5.1 GB at 450 disks).  No-op off
+    puts every block in the heap and ``mallopt(M_TRIM_THRESHOLD, -1)`` never gives its free top
+    back (a threshold of 2 GiB still gave back the ~2 GB PARDISO frees after each solve once the
+    setup left a small heap, and the next factorisation faulted it in again: +0.8 s a step); the
+    arithmetic is untouched (bit-identical velocities), the memory held is the peak.  No-op off
     glibc or with ``SQUIRM_GLIBC_DEFAULTS=1`` (the benchmark's baseline).  True if both took."""
     import ctypes
     import ctypes.util
@@ -79,7 +80,7 @@ def keep_freed_memory() -> bool:
     except (OSError, AttributeError):
         return False
     M_TRIM_THRESHOLD, M_MMAP_MAX = -1, -4  # malloc.h
-    return bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, 2**31 - 1))
+    return bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, -1))
 
 
 @dataclass
