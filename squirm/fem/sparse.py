@@ -128,26 +128,35 @@ def coo_to_csr(n: int, rows: np.ndarray, cols: np.ndarray, vals: np.ndarray) -> 
 
 
 @numba.njit(cache=True)
-def _element_pattern(edofs, n, count_only, indptr, indices):  # pragma: no cover - compiled
-    ne, nl = edofs.shape
-    start = np.zeros(n + 1, np.int64)  # the elements of each DOF
-    for e in range(ne):
-        for a in range(nl):
-            start[edofs[e, a] + 1] += 1
+def _incidence(nodes, n):  # pragma: no cover - compiled
+    """Where each of ``n`` nodes occurs in the stencils ``nodes`` (m, k): ``inc[start[r]:start[r + 1]]``
+    holds ``f * k + a`` for every ``nodes[f, a] == r``, in input order (a counting sort)."""
+    m, k = nodes.shape
+    start = np.zeros(n + 1, np.int64)
+    for f in range(m):
+        for a in range(k):
+            start[nodes[f, a] + 1] += 1
     for i in range(n):
         start[i + 1] += start[i]
     fill = start[:-1].copy()
-    elems = np.empty(start[n], np.int64)
-    for e in range(ne):
-        for a in range(nl):
-            d = edofs[e, a]
-            elems[fill[d]] = e
-            fill[d] += 1
+    inc = np.empty(start[n], np.int64)
+    for f in range(m):
+        for a in range(k):
+            r = nodes[f, a]
+            inc[fill[r]] = f * k + a
+            fill[r] += 1
+    return start, inc
+
+
+@numba.njit(cache=True)
+def _element_pattern(edofs, n, count_only, indptr, indices):  # pragma: no cover - compiled
+    ne, nl = edofs.shape
+    start, inc = _incidence(edofs, n)  # the elements of each DOF
     mark = np.full(n, -1, np.int64)
     for r in range(n):
         w = 0 if count_only else indptr[r]
         for k in range(start[r], start[r + 1]):
-            e = elems[k]
+            e = inc[k] // nl
             for b in range(nl):
                 c = edofs[e, b]
                 if mark[c] != r:
@@ -239,19 +248,7 @@ def scatter_typed(nnz: int, elem_idx: np.ndarray, etype: np.ndarray, loc: np.nda
 @numba.njit(cache=True)
 def _stencil_rows(nodes, M, n, count_only, indptr, indices, data):  # pragma: no cover - compiled
     nfc, k = nodes.shape
-    start = np.zeros(n + 1, np.int64)  # the (face, local row) incidences of each node, in input order
-    for f in range(nfc):
-        for a in range(k):
-            start[nodes[f, a] + 1] += 1
-    for i in range(n):
-        start[i + 1] += start[i]
-    fill = start[:-1].copy()
-    inc = np.empty(start[n], np.int64)
-    for f in range(nfc):
-        for a in range(k):
-            r = nodes[f, a]
-            inc[fill[r]] = f * k + a
-            fill[r] += 1
+    start, inc = _incidence(nodes, n)  # the (face, local row) incidences of each node, in input order
     mark = np.full(n, -1, np.int64)
     pos = np.zeros(n, np.int64)  # where a column of the current row was written
     for r in range(n):
