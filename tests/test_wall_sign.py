@@ -14,6 +14,9 @@ top one, theta onto theta + pi and every force vector onto its negative: the for
 wall with the squirmer at the bottom is minus the force on the top wall with the squirmer
 turned and at the top, to round-off.  (The two walls' forces also balance, the free disk
 carrying none.)
+
+The active part also equals its reciprocal-theorem form, an integral of the passive flow's
+traction against the slip over the disk (``_reciprocal_active_part``, docs/physics.md#the-rheometer).
 """
 
 import numpy as np
@@ -59,3 +62,50 @@ def test_the_half_turn_maps_the_bottom_wall_onto_the_top_wall(solved):
     assert abs(a["eta"] - b["eta"]) <= 1e-9 * a["eta"]
     for r in solved.values():
         assert abs(r["top"] + r["bottom"]) <= 1e-9 * abs(r["top"])
+
+
+def _reciprocal_active_part(grid):
+    """``eta_active`` directly (active minus passive eta_app) and by the reciprocal theorem.
+
+    Problem A, the active part: walls at rest, the slip u_s drives the force- and torque-free disk.
+    Problem B, the passive flow: the walls move at -/+S e_x, the disk rigid and free.  Lorentz's
+    reciprocal theorem over the fluid, ``oint u_A . sigma_B n = oint u_B . sigma_A n`` (n the
+    fluid's outward normal; the periodic sides cancel): on the walls u_A = 0 and u_B = -/+S e_x; on
+    the disk u_A = U_A + Omega_A x r + u_s and u_B = U_B + Omega_B x r, and both disks carry no
+    force or torque.  So ``oint_disk u_s . sigma_B n dS = S (F^A_top - F^A_bottom)_x``, and with
+    ``eta_app = (F_top - F_bottom) / (2 L gamma_dot)`` (``rheology.eta_app``):
+
+        eta_active = (1 / (2 L S gamma_dot)) oint_disk u_s . sigma_passive n dS,
+
+    n pointing into the disk.  The traction is the passive solution's ``2 mu D(u) n - p n`` at the
+    interface points of the same code; the pressure's gauge does not enter (u_s . n = 0)."""
+    from squirm.fem import p2
+
+    m = method(grid, box=SHEAR)
+    F, y = m.fluid, R + PAPER_MARGIN
+    active, passive = Particles([(0.5, y)], 0.0, ALPHA, R), Particles([(0.5, y)], 0.0, 0.0, R)
+    eta_a = eta_app(F, m.solve(active).reaction, SHEAR)
+    m._fill_interiors = lambda *args: None  # keep the discrete solution on the cut elements' inside nodes
+    s = m.solve(passive)
+    a = m._cut_geometry(passive)[1][0]
+    _, D, _ = p2.basis_at(a.lam, F.G[a.elem])
+    sd = F.edofs[a.elem, :6]
+    Du = np.einsum("qk,qkc->qc", np.concatenate([s.u[sd, 0], s.u[sd, 1]], axis=1), D)  # (xx, yy, sqrt2 xy)
+    p = np.einsum("qa,qa->q", a.lam, s.p[F.edofs[a.elem, -3:] - 2 * F.nv])
+    n, dxy = a.normal, Du[:, 2] / np.sqrt(2)
+    sn = 2 * F.mu * np.stack([Du[:, 0] * n[:, 0] + dxy * n[:, 1], dxy * n[:, 0] + Du[:, 1] * n[:, 1]], axis=1)
+    sn -= p[:, None] * n
+    us = m._slip(active, a.phi, n, np.zeros(len(a.w), dtype=int))
+    S, L, gamma_dot = SHEAR.wall_speed[1], SHEAR.Lx, 1.0
+    return eta_a - eta_app(F, s.reaction, SHEAR), np.einsum("q,qd,qd->", a.w, us, sn) / (2 * L * S * gamma_dot)
+
+
+def test_the_active_part_equals_its_reciprocal_theorem_form():
+    """The two forms of eta_active converge onto each other (the pointwise traction is the less
+    accurate one): measured 3.4 % apart at grid 250 (R/dx 12.5, the one --grid auto picks) and
+    0.43 % at grid 400, with the sign and the factor of ``_reciprocal_active_part``."""
+    coarse, fine = _reciprocal_active_part(250), _reciprocal_active_part(400)
+    err = [abs(r / d - 1) for d, r in (coarse, fine)]
+    assert coarse[0] > 0 and fine[1] > 0
+    assert err[1] < 0.01 and err[1] < err[0] / 4
+    assert abs(coarse[0] - fine[0]) < 0.002 * fine[0]  # the direct form is converged already
