@@ -22,3 +22,29 @@ def test_a_resolved_step_reproduces_the_stored_eta_app_and_velocities(tmp_path, 
     assert main(["info", str(out), "--resolve", "3"]) == 2  # step 3 is the final configuration, not solved
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--resolve" in err[0] and "0 .. 2" in err[0]
+
+
+def test_a_trajectory_file_is_read_like_its_run_and_its_steps_resolve_to_the_stored_eta_app(tmp_path):
+    """``io.trajectory``: the run's series in single precision, the rest as stored; a step solved
+    again from it reproduces the run's eta_app to what single-precision positions allow (6e-8 of
+    the box: measured 3e-8 to 6e-8 relative here, asserted at 1e-6)."""
+    import numpy as np
+
+    from squirm.io import trajectory
+
+    out = tmp_path / "r.h5"
+    assert main(["run", "rheometer", "--n", "6", "--grid", "40", "--radius", "0.05", "--phi", "0.06",
+                 "--steps", "3", "--integrator", "ab2", "--quiet", "--out", str(out)]) == 0
+    run = read(out)
+    small = trajectory.write(run, tmp_path / "t" / "r.h5")
+    t = read(small)
+    assert t["complete_steps"] == run["complete_steps"] and t["parameters"] == run["parameters"]
+    for name in ("position", "orientation", "velocity", "angular_velocity"):
+        a, b = t[name]["value"], run[name]["value"]
+        assert a.shape == b.shape and np.abs(a - b).max() <= 2**-23 * max(1.0, np.abs(b).max())
+        assert np.array_equal(t[name]["step"], run[name]["step"])
+    assert np.array_equal(t["observables"]["eta_app"]["value"], run["observables"]["eta_app"]["value"])
+    for k in (0, 2):
+        r = resolve_step(small, k)
+        assert r["eta_app_stored"] == run["observables"]["eta_app"]["value"][k]
+        assert r["eta_app_difference"] <= 1e-6

@@ -270,7 +270,8 @@ def _read_series(g: h5py.Group, n: int | None = None) -> dict:
 
 
 def read(path: str | Path) -> dict:
-    """Everything a run wrote, as numpy arrays and dicts: the complete steps only.
+    """Everything a run wrote, as numpy arrays and dicts: the complete steps only (a trajectory
+    file of ``io.trajectory`` gives the same dict, without fields).
 
     ``position`` etc. hold configurations ``0..K-1`` plus, for a run that ended
     normally, the final configuration ``K``; ``velocity`` and the observables the
@@ -278,6 +279,10 @@ def read(path: str | Path) -> dict:
     after the last complete step were dropped.
     """
     with open_file(path) as f:
+        from . import trajectory
+
+        if trajectory.is_trajectory(f):  # a run's compact trajectory (``io.trajectory``)
+            return trajectory.read(f)
         try:
             missing = [g for g in (PARTICLES, "parameters") if g not in f]
         except Exception as e:  # the links themselves cannot be read

@@ -224,8 +224,11 @@ def status_rows(runs: list[RheometerSeries]) -> list[dict]:
 
 def write_results(out: Path, runs: list[RheometerSeries], prov: dict) -> list[dict]:
     """``viscosity.csv`` (finished runs, per fraction), ``runs.csv`` (every run) and
-    ``eta_app/<id>.csv``, each with the provenance (``commit`` is the code that writes them;
+    ``eta_app/<id>.csv``, each with the provenance, and ``trajectories/<id>.h5`` of every run with a
+    run file (``io.trajectory``; its steps so far for a run not finished) (``commit`` is the code that writes them;
     ``campaign_commits`` every commit of ``campaign.json``'s sessions, the code that ran the steps)."""
+    from ..io import read, trajectory
+
     out = Path(out)
     (out / "eta_app").mkdir(parents=True, exist_ok=True)
     meta = out / "campaign.json"
@@ -235,6 +238,9 @@ def write_results(out: Path, runs: list[RheometerSeries], prov: dict) -> list[di
     for r in runs:
         if not r.exported:  # an exported series keeps its own provenance
             write_series(r, out / "eta_app" / f"{r.id}.csv", prov)
+        run_file = out / f"{r.id}.h5"
+        if run_file.exists():  # what a re-analysis needs: every step's configuration, small (io.trajectory)
+            trajectory.write(read(run_file), out / "trajectories" / f"{r.id}.h5")
     rows = table(runs)
     for name, data in (("viscosity.csv", rows), ("runs.csv", status_rows(runs))):
         if not data:
