@@ -48,3 +48,20 @@ def test_a_trajectory_file_is_read_like_its_run_and_its_steps_resolve_to_the_sto
         r = resolve_step(small, k)
         assert r["eta_app_stored"] == run["observables"]["eta_app"]["value"][k]
         assert r["eta_app_difference"] <= 1e-6
+
+
+def test_a_step_resolved_passive_or_on_another_grid_moves_eta_app_by_its_physics(tmp_path):
+    """``passive=True`` solves the active configuration with alpha = 0: the active stress goes (the
+    stored, active eta_app differs); ``grid`` another grid: eta_app converges as the grid is refined
+    (grids 40, 60, 90 at R/dx 2-4.5, before the asymptotic range: the second change is 0.57 of the
+    first, measured)."""
+    out = tmp_path / "r.h5"
+    assert main(["run", "rheometer", "--n", "6", "--grid", "40", "--radius", "0.05", "--phi", "0.06",
+                 "--steps", "2", "--quiet", "--out", str(out)]) == 0
+    same = resolve_step(out, 1)
+    passive = resolve_step(out, 1, passive=True)
+    assert passive["passive"] and passive["grid"] == 40
+    assert same["eta_app_difference"] <= 1e-12
+    assert passive["eta_app_difference"] > 0.01 and passive["velocity_difference"] > 0.1
+    eta = [resolve_step(out, 1, grid=g)["eta_app"] for g in (40, 60, 90)]
+    assert abs(eta[2] - eta[1]) < 0.8 * abs(eta[1] - eta[0])

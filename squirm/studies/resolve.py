@@ -17,20 +17,27 @@ from ..rheology import eta_app
 from ..scenes import build_method, scene_from_file
 
 
-def resolve_step(path: str | Path, k: int) -> dict:
-    """Re-solve configuration ``k`` of the run in ``path``: ``eta_app`` (rheometer) and the
-    particle velocities, each beside the stored value and their largest relative difference."""
+def resolve_step(path: str | Path, k: int, grid: int | None = None, passive: bool = False, method=None) -> dict:
+    """Re-solve configuration ``k`` of the run in ``path`` (a run or trajectory file): ``eta_app``
+    (rheometer) and the particle velocities, each beside the stored value and their largest
+    relative difference.  ``grid``: on another grid; ``passive``: with every disk passive
+    (alpha = 0; the passive flow of an active configuration).  Either way the stored values are
+    those of the run, so the differences then measure the change, not round-off.  ``method``: a
+    method built for this run's box and parameters at that grid, to reuse across steps."""
     d = read(path)
     K = d["complete_steps"]
     if not 0 <= k < K:
         raise InputError("--resolve", f"step {k} is not a complete step of this run (0 .. {K - 1})")
     scene = scene_from_file(d)
     c = scene.common
-    P = Particles(d["position"]["value"][k], d["orientation"]["value"][k], d["alpha"], c.radius, beta=c.beta)
-    method = build_method(scene.box, c)
+    if grid is not None:
+        c.grid = int(grid)
+    alpha = 0.0 * d["alpha"] if passive else d["alpha"]
+    P = Particles(d["position"]["value"][k], d["orientation"]["value"][k], alpha, c.radius, beta=c.beta)
+    method = build_method(scene.box, c) if method is None else method
     sol = method.solve(P)
     obs = d["observables"]
-    out = {"step": k, "grid": c.grid}
+    out = {"step": k, "time": float(d["velocity"]["time"][k]), "grid": c.grid, "passive": passive}
     if "fluid_velocity" in obs:
         u, w = obs["fluid_velocity"]["value"][k], obs["fluid_angular_velocity"]["value"][k]
         scale = max(float(np.abs(u).max()), float(np.abs(w).max()), 1e-300)
