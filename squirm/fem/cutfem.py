@@ -99,17 +99,16 @@ def _p2_group_sums_kernel(lam, G, r, n, us, w, start, sizes, mu, boundary, Mp, M
     gv = np.empty((6, 2))
     for g in range(start.size):
         for q in range(start[g], start[g] + sizes[g]):
-            e = q  # G is gathered per point
-            for a in range(3):
+            for a in range(3):  # G is gathered per point
                 la = lam[q, a]
                 sv[a] = la * (2 * la - 1)
                 for d in range(2):
-                    gv[a, d] = (4 * la - 1) * G[e, a, d]
+                    gv[a, d] = (4 * la - 1) * G[q, a, d]
             for k in range(3):
                 a, b = k, (k + 1) % 3  # the edges (01), (12), (20)
                 sv[3 + k] = 4 * lam[q, a] * lam[q, b]
                 for d in range(2):
-                    gv[3 + k, d] = 4 * (lam[q, b] * G[e, a, d] + lam[q, a] * G[e, b, d])
+                    gv[3 + k, d] = 4 * (lam[q, b] * G[q, a, d] + lam[q, a] * G[q, b, d])
             n0, n1 = n[q, 0], n[q, 1]
             for k in range(6):
                 gx, gy = gv[k, 0], gv[k, 1]
