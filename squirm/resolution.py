@@ -217,6 +217,10 @@ def shortfall(scene: str, grid: int, R: float, tol: float, margin: float, beta: 
         return None
     if not below:
         return f"--grid {grid} (R/dx {r_given:.3g}) is coarser than anything measured; --tol {tol:g} needs {c.grid}"
-    q, e, t, _ = expected(scene, below[-1], tol, m, beta)
-    return (f"--grid {grid} (R/dx {r_given:.3g}) is below what --tol {tol:g} needs (grid {c.grid}): "
-            f"{NAMES[q]} expected {100 * e:.2g} % against {100 * t:.2g} %")
+    q, e, t, ok = expected(scene, below[-1], tol, m, beta)
+    head = f"--grid {grid} (R/dx {r_given:.3g}) is below what --tol {tol:g} needs (grid {c.grid}): "
+    gap = r_given * margin / R
+    if ok and any(q in AT_MARGIN for q, _ in TARGETS[scene]) and gap < MIN_GAP_CELLS - 1e-9:
+        return head + (f"the contact margin spans {gap:.2g} cells (< {MIN_GAP_CELLS:g}), where the error at the margin "
+                       "depends on how the gap falls on the cells")
+    return head + f"{NAMES[q]} expected {100 * e:.2g} % against {100 * t:.2g} %"

@@ -130,3 +130,13 @@ def test_bad_grid_tol_margin_is_one_line(tmp_path, capsys, args, option):
     rc = main(["run", "single", "--steps", "1", *args, "--out", str(tmp_path / "x.h5")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and option in err[-1] and not (tmp_path / "x.h5").exists()
+
+
+def test_a_grid_whose_margin_spans_under_a_cell_is_warned_about_for_that_reason():
+    """The wall scene at the default margin (0.081 R at R = 0.05): at grid 200 every tabulated error
+    is within its target, but the margin spans 0.81 cells, which the promise excludes; the warning
+    says so instead of quoting an error below its target."""
+    c = resolution.choose("wall", 0.05, 0.01, PAPER_MARGIN)
+    word = resolution.shortfall("wall", 200, 0.05, 0.01, PAPER_MARGIN)
+    assert c.grid > 200 and word is not None
+    assert "margin spans 0.81 cells" in word and "expected" not in word
