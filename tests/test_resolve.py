@@ -48,6 +48,11 @@ def test_a_trajectory_file_is_read_like_its_run_and_its_steps_resolve_to_the_sto
         r = resolve_step(small, k)
         assert r["eta_app_stored"] == run["observables"]["eta_app"]["value"][k]
         assert r["eta_app_difference"] <= 1e-6
+    from squirm import load
+
+    a, b = load(small), load(out)
+    assert a.steps == b.steps and np.array_equal(a.eta_app, b.eta_app)
+    assert np.abs(a.position - b.position).max() <= 2**-23
 
 
 def test_a_step_resolved_passive_or_on_another_grid_moves_eta_app_by_its_physics(tmp_path):
