@@ -70,3 +70,20 @@ def test_a_step_resolved_passive_or_on_another_grid_moves_eta_app_by_its_physics
     assert passive["eta_app_difference"] > 0.01 and passive["velocity_difference"] > 0.1
     eta = [resolve_step(out, 1, grid=g)["eta_app"] for g in (40, 60, 90)]
     assert abs(eta[2] - eta[1]) < 0.8 * abs(eta[1] - eta[0])
+
+
+def test_a_damaged_trajectory_file_is_one_line_and_exit_2(tmp_path, capsys):
+    from squirm.io import trajectory
+
+    out = tmp_path / "r.h5"
+    assert main(["run", "rheometer", "--n", "6", "--grid", "40", "--radius", "0.05", "--phi", "0.06",
+                 "--steps", "2", "--quiet", "--out", str(out)]) == 0
+    good = trajectory.write(read(out), tmp_path / "t.h5")
+    b = bytearray(good.read_bytes())
+    b[len(b) // 3:len(b) // 3 + 64] = bytes(64)  # a block of its metadata or data zeroed
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(bytes(b))
+    capsys.readouterr()
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(bad) in err[0]

@@ -281,8 +281,15 @@ def read(path: str | Path) -> dict:
     with open_file(path) as f:
         from . import trajectory
 
-        if trajectory.is_trajectory(f):  # a run's compact trajectory (``io.trajectory``)
-            return trajectory.read(f)
+        try:
+            compact = trajectory.is_trajectory(f)
+        except Exception as e:  # its attributes cannot be read
+            raise DamagedFileError(f"{path}: an HDF5 file damaged beyond reading its attributes ({e})") from None
+        if compact:  # a run's compact trajectory (``io.trajectory``)
+            try:
+                return trajectory.read(f)
+            except Exception as e:  # any content that is not what ``trajectory.write`` writes
+                raise DamagedFileError(f"{path}: a squirm trajectory file damaged ({type(e).__name__}: {e})") from None
         try:
             missing = [g for g in (PARTICLES, "parameters") if g not in f]
         except Exception as e:  # the links themselves cannot be read
