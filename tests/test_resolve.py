@@ -80,7 +80,8 @@ def test_a_damaged_trajectory_file_is_one_line_and_exit_2(tmp_path, capsys):
                  "--steps", "2", "--quiet", "--out", str(out)]) == 0
     good = trajectory.write(read(out), tmp_path / "t.h5")
     b = bytearray(good.read_bytes())
-    b[len(b) // 3:len(b) // 3 + 64] = bytes(64)  # a block of its metadata or data zeroed
+    n = len(b) // 3
+    b[n:2 * n] = bytes(n)  # its middle third zeroed: metadata and compressed data
     bad = tmp_path / "bad.h5"
     bad.write_bytes(bytes(b))
     capsys.readouterr()
