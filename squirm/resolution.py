@@ -87,6 +87,12 @@ class Choice:
                 f"{100 * self.worst_error:.2g} % (target {100 * self.worst_target:.2g} %)")
 
 
+def targets_at_margin(scene: str) -> bool:
+    """Whether a target of ``scene`` concerns the margin (``AT_MARGIN``): then the margin must
+    span ``MIN_GAP_CELLS``."""
+    return any(q in AT_MARGIN for q, _ in TARGETS[scene])
+
+
 def margins() -> list[float]:
     return sorted({m for rows in ERRORS.values() for m, _ in rows if m is not None})
 
@@ -187,7 +193,7 @@ def choose(scene: str, R: float, tol: float, margin: float, beta: float = 0.0) -
         c = choose(scene, R, tol, margin, math.copysign(BETA_MEASURED, beta))
         raise NoResolution(f"measured for |beta| <= {BETA_MEASURED:g} (got {beta:g}): no promise; the |beta| = "
                            f"{BETA_MEASURED:g} rows need grid {c.grid}; give --grid")
-    at_margin = any(q in AT_MARGIN for q, _ in TARGETS[scene])
+    at_margin = targets_at_margin(scene)
     r_min = MIN_GAP_CELLS / m_run if at_margin else 0.0
     for r in ratios():
         q, e, t, ok = expected(scene, r, tol, m, beta)
@@ -220,7 +226,7 @@ def shortfall(scene: str, grid: int, R: float, tol: float, margin: float, beta: 
     q, e, t, ok = expected(scene, below[-1], tol, m, beta)
     head = f"--grid {grid} (R/dx {r_given:.3g}) is below what --tol {tol:g} needs (grid {c.grid}): "
     gap = r_given * margin / R
-    if ok and any(q in AT_MARGIN for q, _ in TARGETS[scene]) and gap < MIN_GAP_CELLS - 1e-9:
+    if ok and targets_at_margin(scene) and gap < MIN_GAP_CELLS - 1e-9:
         return head + (f"the contact margin spans {gap:.2g} cells (< {MIN_GAP_CELLS:g}), where the error at the margin "
                        "depends on how the gap falls on the cells")
     return head + f"{NAMES[q]} expected {100 * e:.2g} % against {100 * t:.2g} %"

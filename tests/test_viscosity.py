@@ -41,6 +41,9 @@ def test_a_campaign_resumes_without_redoing_finished_runs(tmp_path, capsys):
     assert not np.array_equal(a["position"]["value"][0], b["position"]["value"][0])
     for fig in ("eta_0.050.png", "eta_eff.png", "trajectories_0.050.png"):
         assert (out / fig).exists()
+    t = read(out / "trajectories" / "rheometer_0.050_active_s0.h5")  # the run's trajectory file
+    assert t["complete_steps"] == a["complete_steps"]
+    assert np.abs(t["position"]["value"] - a["position"]["value"]).max() <= 2**-23
     cut, gone = out / "rheometer_0.050_active_s1.h5", out / "rheometer_0.050_passive_s1.h5"
     whole = read(cut)
     rewrite_prefix(cut, 2)

@@ -254,7 +254,6 @@ def disk_quadrature(smesh: StructuredMesh, V_all, area_all, c, R, rule="subcell"
     )
 
 
-
 @numba.njit(cache=True)
 def _cut_kernel(Vc, Cc, R, sub, M, n_pieces, seg_lam, seg_count):  # pragma: no cover - compiled
     """Per cut element ``e`` (vertices ``Vc[e]``, disk centre ``Cc[e]``): the moments

@@ -171,28 +171,31 @@ def _element_pattern(edofs, n, count_only, indptr, indices):  # pragma: no cover
 
 
 @numba.njit(cache=True)
+def _position(r, c, indptr, indices):  # pragma: no cover - compiled
+    """The position of entry (r, c) in a CSR pattern with sorted columns, -1 if absent (bisection)."""
+    lo, hi = indptr[r], indptr[r + 1]
+    while lo < hi:  # the first stored column >= c
+        mid = (lo + hi) // 2
+        if indices[mid] < c:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo if lo < indptr[r + 1] and indices[lo] == c else -1
+
+
+@numba.njit(cache=True)
 def _positions(rows, cols, indptr, indices, out):  # pragma: no cover - compiled
     for k in range(rows.size):
-        r, c = rows[k], cols[k]
-        lo, hi = indptr[r], indptr[r + 1]
-        while lo < hi:  # the first stored column >= c
-            mid = (lo + hi) // 2
-            if indices[mid] < c:
-                lo = mid + 1
-            else:
-                hi = mid
-        out[k] = lo if lo < indptr[r + 1] and indices[lo] == c else -1
+        out[k] = _position(rows[k], cols[k], indptr, indices)
 
 
 @numba.njit(cache=True)
 def _element_positions(edofs, indptr, indices, out):  # pragma: no cover - compiled
     ne, nl = edofs.shape
-    one = np.empty(1, np.int64)
     for e in range(ne):
         for a in range(nl):
             for b in range(nl):
-                _positions(edofs[e, a:a + 1], edofs[e, b:b + 1], indptr, indices, one)
-                out[e, a * nl + b] = one[0]
+                out[e, a * nl + b] = _position(edofs[e, a], edofs[e, b], indptr, indices)
 
 
 def element_pattern(edofs: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

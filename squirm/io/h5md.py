@@ -32,6 +32,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import DamagedFileError
+from . import trajectory
 from .repair import needs_repair, repaired_copy, superblock
 
 PARTICLES = "particles/squirmers"
@@ -279,8 +280,6 @@ def read(path: str | Path) -> dict:
     after the last complete step were dropped.
     """
     with open_file(path) as f:
-        from . import trajectory
-
         try:
             compact = trajectory.is_trajectory(f)
         except Exception as e:  # its attributes cannot be read

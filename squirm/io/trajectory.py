@@ -1,10 +1,11 @@
 """A run's trajectory without its fields, small enough to keep with a study: every complete step's
 positions, orientations and velocities in single precision, the periodic images as int16, the
 scalar observables (``eta_app``, the gaps, the step times, ...) and the initial configuration in
-double, the run's parameters, compressed (gzip with byte shuffle): about 9 MB for 800 steps of
-450 disks.  The fluid solve's velocities before the contacts are left out (a re-solve of the
-step gives them back).  ``h5md.read`` reads it into the same dict as a run file, so
-``squirm info FILE --resolve K`` and ``squirm.load`` take either.
+double, the run's parameters, compressed (gzip with byte shuffle): 0.53 MB for the first 46
+steps of a 30 % rheometer run (450 disks), so about 9 MB for its 800.  The fluid solve's
+velocities before the contacts are left out (a re-solve of the step gives them back).
+``h5md.read`` reads it into the same dict as a run file, so ``squirm info FILE --resolve K`` and
+``squirm.load`` take either.
 
 Single precision moves a position by at most 2^-24 of the box (6e-8, 4e-6 R at R = 0.015); the
 re-solve of a stored step from a trajectory file reproduces the run's ``eta_app`` to what

@@ -224,9 +224,10 @@ def status_rows(runs: list[RheometerSeries]) -> list[dict]:
 
 def write_results(out: Path, runs: list[RheometerSeries], prov: dict) -> list[dict]:
     """``viscosity.csv`` (finished runs, per fraction), ``runs.csv`` (every run) and
-    ``eta_app/<id>.csv``, each with the provenance, and ``trajectories/<id>.h5`` of every run with a
-    run file (``io.trajectory``; its steps so far for a run not finished) (``commit`` is the code that writes them;
-    ``campaign_commits`` every commit of ``campaign.json``'s sessions, the code that ran the steps)."""
+    ``eta_app/<id>.csv``, each with the provenance (``commit`` is the code that writes them;
+    ``campaign_commits`` every commit of ``campaign.json``'s sessions, the code that ran the steps);
+    and ``trajectories/<id>.h5`` of every run with a run file (``io.trajectory``; its steps so far
+    for a run not finished)."""
     from ..io import read, trajectory
 
     out = Path(out)
