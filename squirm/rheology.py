@@ -25,11 +25,27 @@ def shear_rate(box: Box) -> float:
     return (box.wall_speed[1] - box.wall_speed[0]) / box.Ly
 
 
+def _wall_sums(fluid, reaction: np.ndarray) -> tuple[float, float]:
+    """``sum r_x`` over the x-rows of the top wall and of the bottom wall."""
+    return float(reaction[fluid.wall_dofs("top")].sum()), float(reaction[fluid.wall_dofs("bottom")].sum())
+
+
 def eta_app(fluid, reaction: np.ndarray, box: Box) -> float:
     """Apparent viscosity from the reactions of the wall rows."""
-    top, bottom = fluid.wall_dofs("top"), fluid.wall_dofs("bottom")
-    F = (reaction[top].sum() - reaction[bottom].sum()) / (2 * box.Lx)
+    top, bottom = _wall_sums(fluid, reaction)
+    F = (top - bottom) / (2 * box.Lx)
     return float(F / shear_rate(box))
+
+
+def eta_at_walls(fluid, reaction: np.ndarray, box: Box) -> tuple[float, float]:
+    """Each plate's own ``eta``, ``sum_top r_x / (L gamma_dot)`` and ``-sum_bottom r_x / (L gamma_dot)``:
+    the shear stress on the plate along ``tau`` over the shear rate; ``eta_app`` is their mean.
+    With force-free particles, no imposed pressure gradient and x periodic, the fluid's momentum
+    balance makes them equal (the constant field ``e_x`` is a test function of the discrete
+    problem too, so to solver precision)."""
+    top, bottom = _wall_sums(fluid, reaction)
+    g = box.Lx * shear_rate(box)
+    return top / g, -bottom / g
 
 
 def integrated_autocorrelation_time(x: np.ndarray, c: float = 5.0) -> float:

@@ -2,6 +2,8 @@
 what the run recorded on it.  The solve is deterministic (the same assembly, METIS order and
 factorisation), so the tolerance is round-off."""
 
+import pytest
+
 from squirm.cli import main
 from squirm.io import read
 from squirm.studies.resolve import resolve_step
@@ -67,6 +69,9 @@ def test_a_step_resolved_passive_or_on_another_grid_moves_eta_app_by_its_physics
     passive = resolve_step(out, 1, passive=True)
     assert passive["passive"] and passive["grid"] == 40
     assert same["eta_app_difference"] <= 1e-12
+    for r in (same, passive):  # the momentum balance: both plates carry the same stress
+        assert abs(r["eta_top"] - r["eta_bottom"]) <= 1e-9 * r["eta_app"]
+        assert 0.5 * (r["eta_top"] + r["eta_bottom"]) == pytest.approx(r["eta_app"], rel=1e-14)
     assert passive["eta_app_difference"] > 0.01 and passive["velocity_difference"] > 0.1
     eta = [resolve_step(out, 1, grid=g)["eta_app"] for g in (40, 60, 90)]
     assert abs(eta[2] - eta[1]) < 0.8 * abs(eta[1] - eta[0])

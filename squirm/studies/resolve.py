@@ -13,15 +13,16 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import Particles
 from ..io import read
-from ..rheology import eta_app
+from ..rheology import eta_app, eta_at_walls
 from ..scenes import build_method, scene_from_file
 
 
 def resolve_step(path: str | Path, k: int, grid: int | None = None, passive: bool = False, method=None) -> dict:
     """Re-solve configuration ``k`` of the run in ``path`` (a run or trajectory file): ``eta_app``
     (rheometer) and the particle velocities, each beside the stored value and their largest
-    relative difference.  ``grid``: on another grid; ``passive``: with every disk passive
-    (alpha = 0; the passive flow of an active configuration).  Either way the stored values are
+    relative difference, and each plate's own ``eta_top``, ``eta_bottom`` (``eta_at_walls``).
+    ``grid``: on another grid; ``passive``: with every disk passive (alpha = 0; the passive flow
+    of an active configuration).  Either way the stored values are
     those of the run, so the differences then measure the change, not round-off.  ``method``: a
     method built for this run's box and parameters at that grid, to reuse across steps."""
     d = read(path)
@@ -44,6 +45,8 @@ def resolve_step(path: str | Path, k: int, grid: int | None = None, passive: boo
         out["velocity_difference"] = float(max(np.abs(sol.v - u).max(), np.abs(sol.omega - w).max()) / scale)
     if scene.name == "rheometer" and "eta_app" in obs:
         m_eta = eta_app(method.fluid, sol.reaction, scene.box)
+        top, bottom = eta_at_walls(method.fluid, sol.reaction, scene.box)
         stored = float(obs["eta_app"]["value"][k])
-        out.update(eta_app=m_eta, eta_app_stored=stored, eta_app_difference=abs(m_eta - stored) / abs(stored))
+        out.update(eta_app=m_eta, eta_app_stored=stored, eta_app_difference=abs(m_eta - stored) / abs(stored),
+                   eta_top=top, eta_bottom=bottom)
     return out
