@@ -48,6 +48,40 @@ def eta_at_walls(fluid, reaction: np.ndarray, box: Box) -> tuple[float, float]:
     return top / g, -bottom / g
 
 
+def eta_shares(method, particles, box: Box) -> tuple[np.ndarray, float, float]:
+    """Each disk's exact share of the active part of ``eta_app`` of a configuration: ``eta_app``
+    is a linear functional of the wall reactions (``weights`` +-1/(2 L gamma_dot) on the top and
+    bottom x-rows), so the discrete reciprocal theorem of ``method.slip_shares`` splits
+    ``eta_app - eta_app(alpha = 0)`` by disk, to solver precision.  Returns ``(shares, eta_app,
+    eta_app(alpha = 0))``."""
+    F = method.fluid
+    w = np.zeros(F.n_dof)
+    c = 1.0 / (2 * box.Lx * shear_rate(box))
+    w[F.wall_dofs("top")] = c
+    w[F.wall_dofs("bottom")] = -c
+    return method.slip_shares(particles, w)
+
+
+def reciprocal_active_parts(method, active, passive_solution, box: Box) -> np.ndarray:
+    """Each disk's share of the active part ``eta_app - eta_app(alpha = 0)`` of a configuration, by
+    Lorentz's reciprocal theorem (docs/physics.md#the-rheometer)::
+
+        eta_i = (1 / (2 L S gamma_dot)) oint_{disk i} u_s,i . sigma_passive n dS,
+
+    ``u_s,i`` the disk's slip, ``sigma_passive n`` the traction of the passive flow of the same
+    configuration (n the fluid's outward normal, into the disk: ``method.interface_traction``),
+    ``S`` half the walls' relative speed.  Linear in each disk's slip, so the shares add up to the
+    whole active part; the sum converges onto the direct difference as the grid is refined (the
+    traction is the less accurate side)."""
+    S = 0.5 * (box.wall_speed[1] - box.wall_speed[0])
+    c = 1.0 / (2 * box.Lx * S * shear_rate(box))
+    parts = []
+    for i, a in enumerate(method.interface_traction(active, passive_solution)):
+        us = method.interface_slip(active, i, a["phi"], a["n"])
+        parts.append(c * np.einsum("q,qd,qd->", a["w"], us, a["t"]))
+    return np.array(parts)
+
+
 def integrated_autocorrelation_time(x: np.ndarray, c: float = 5.0) -> float:
     """``tau_int = 1/2 + sum_{t=1}^{M} rho(t)`` with Sokal's automatic window: the smallest ``M``
     with ``M >= c tau_int(M)`` (Sokal 1997, "Monte Carlo methods in statistical mechanics",

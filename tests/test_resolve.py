@@ -73,6 +73,11 @@ def test_a_step_resolved_passive_or_on_another_grid_moves_eta_app_by_its_physics
         assert abs(r["eta_top"] - r["eta_bottom"]) <= 1e-9 * r["eta_app"]
         assert 0.5 * (r["eta_top"] + r["eta_bottom"]) == pytest.approx(r["eta_app"], rel=1e-14)
     assert passive["eta_app_difference"] > 0.01 and passive["velocity_difference"] > 0.1
+    split = resolve_step(out, 1, shares=True)  # one factorisation: both eta and each disk's share
+    assert split["eta_app_difference"] <= 1e-12
+    assert split["eta_passive"] == pytest.approx(passive["eta_app"], rel=1e-12)
+    assert abs(sum(split["shares"]) - (split["eta_app"] - split["eta_passive"])) <= 1e-9 * split["eta_app"]
+    assert len(split["shares"]) == 6
     eta = [resolve_step(out, 1, grid=g)["eta_app"] for g in (40, 60, 90)]
     assert abs(eta[2] - eta[1]) < 0.8 * abs(eta[1] - eta[0])
 

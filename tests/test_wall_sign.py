@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from squirm.geometry import Particles
-from squirm.rheology import eta_app
+from squirm.rheology import eta_app, reciprocal_active_parts
 from squirm.scenes import PAPER_MARGIN, Common, resolve_grid
 from squirm.studies.accuracy import SHEAR, method
 
@@ -77,27 +77,16 @@ def _reciprocal_active_part(grid):
 
         eta_active = (1 / (2 L S gamma_dot)) oint_disk u_s . sigma_passive n dS,
 
-    n pointing into the disk.  The traction is the passive solution's ``2 mu D(u) n - p n`` at the
-    interface points of the same code; the pressure's gauge does not enter (u_s . n = 0)."""
-    from squirm.fem import p2
-
+    n pointing into the disk (``rheology.reciprocal_active_parts``).  The traction is the passive
+    solution's ``2 mu D(u) n - p n`` at the interface points of the same code; the pressure's
+    gauge does not enter (u_s . n = 0)."""
     m = method(grid, box=SHEAR)
     F, y = m.fluid, R + PAPER_MARGIN
     active, passive = Particles([(0.5, y)], 0.0, ALPHA, R), Particles([(0.5, y)], 0.0, 0.0, R)
     eta_a = eta_app(F, m.solve(active).reaction, SHEAR)
-    m._fill_interiors = lambda *args: None  # keep the discrete solution on the cut elements' inside nodes
+    m.keep_interiors = True
     s = m.solve(passive)
-    a = m._cut_geometry(passive)[1][0]
-    _, D, _ = p2.basis_at(a.lam, F.G[a.elem])
-    sd = F.edofs[a.elem, :6]
-    Du = np.einsum("qk,qkc->qc", np.concatenate([s.u[sd, 0], s.u[sd, 1]], axis=1), D)  # (xx, yy, sqrt2 xy)
-    p = np.einsum("qa,qa->q", a.lam, s.p[F.edofs[a.elem, -3:] - 2 * F.nv])
-    n, dxy = a.normal, Du[:, 2] / np.sqrt(2)
-    sn = 2 * F.mu * np.stack([Du[:, 0] * n[:, 0] + dxy * n[:, 1], dxy * n[:, 0] + Du[:, 1] * n[:, 1]], axis=1)
-    sn -= p[:, None] * n
-    us = m._slip(active, a.phi, n, np.zeros(len(a.w), dtype=int))
-    S, L, gamma_dot = SHEAR.wall_speed[1], SHEAR.Lx, 1.0
-    return eta_a - eta_app(F, s.reaction, SHEAR), np.einsum("q,qd,qd->", a.w, us, sn) / (2 * L * S * gamma_dot)
+    return eta_a - eta_app(F, s.reaction, SHEAR), float(reciprocal_active_parts(m, active, s, SHEAR).sum())
 
 
 def test_the_active_part_equals_its_reciprocal_theorem_form():

@@ -4,6 +4,7 @@ against its weak links).  One JSON line per (step, grid, passive) on stdout.
 
     python research/decisive_runs/resolve_sheared.py RUN.h5 --steps 400,800 --grids 367,460,550
     python research/decisive_runs/resolve_sheared.py RUN.h5 --every 10 --passive
+    python research/decisive_runs/resolve_sheared.py RUN.h5 --every 10 --shares
 
 RUN.h5 is a run file or its trajectory (``trajectories/<run>.h5``).  ``--every K``: every K-th
 complete step.  One method is built per grid and reused across steps.
@@ -26,6 +27,8 @@ def main():
     ap.add_argument("--every", type=int, default=0, help="every K-th complete step instead")
     ap.add_argument("--grids", default="", help="comma-separated grids (default: the run's)")
     ap.add_argument("--passive", action="store_true", help="solve with every disk passive (alpha = 0)")
+    ap.add_argument("--shares", action="store_true",
+                    help="eta_app, eta_passive and each disk's exact share of their difference, one factorisation")
     a = ap.parse_args()
     d = read(a.run)
     K = d["complete_steps"]
@@ -35,7 +38,7 @@ def main():
         scene.common.grid = g
         method = build_method(scene.box, scene.common)
         for k in steps:
-            r = resolve_step(a.run, k, grid=g, passive=a.passive, method=method)
+            r = resolve_step(a.run, k, grid=g, passive=a.passive, method=method, shares=a.shares)
             print(json.dumps({"run": a.run, **r}), flush=True)
 
 

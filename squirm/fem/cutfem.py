@@ -237,6 +237,7 @@ class CutSystem:
     ghost_fid: np.ndarray | None = None
     nitsche_el: np.ndarray | None = None  # the (element, particle) groups of the interface terms
     nitsche_owner: np.ndarray | None = None
+    nitsche_load: np.ndarray | None = None  # each group's load (k, nl), linear in its particle's slip
 
 
 class CutFEMMethod:
@@ -262,6 +263,9 @@ class CutFEMMethod:
     REFINE_ABOVE = 1e-12  # relative residual above which a solve is refined once
     # True: the step's factor stays after ``solve`` (else freed: the next step's assembly does not hold it)
     keep_factor = False
+    # False: the nodes inside a disk show its rigid motion (output); True: they keep the discrete
+    # solution of the cut elements, which ``interface_traction`` evaluates
+    keep_interiors = False
     GAMMA_MAX = 1e4  # slivers (lambda_T > 5e3): there the ghost penalty, not Nitsche, controls the element
 
     def __init__(self, fluid: FluidOperator, gamma_n: float | None = None, gamma_u: float | None = None,
@@ -735,7 +739,8 @@ class CutFEMMethod:
         full_b = b.copy()
         A, b, full_A, x0, free = self._system(fluid_data, nit, ghost_fid, b, fixed, fixed_vals)
         tm["assembly"] = time.perf_counter() - t0
-        return CutSystem(A, b, full_A, full_b, free, x0, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner)
+        return CutSystem(A, b, full_A, full_b, free, x0, disks, inside, cut, cutq, act_node, tm, ghost_fid, el, owner,
+                         f)
 
     def nitsche_negative_eigenvalues(self, particles: Particles) -> int:
         """Number of negative eigenvalues of the velocity block (fluid velocities and the rigid
@@ -772,26 +777,11 @@ class CutFEMMethod:
         nf = F.n_dof
         S = self.assemble(particles)
         A, b, full_A, full_b = S.A, S.b, S.full_A, S.full_b
-        nk = A.shape[0]  # free unknowns
         disks, inside, cut, cutq, act_node, tm = S.disks, S.inside, S.cut, S.cutq, S.act_node, S.tm
         et = F.smesh.etype
         elems = np.concatenate([inside, cut])
 
-        t0 = time.perf_counter()
-        if (self.solver is None or self._pattern is None or not (
-                self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
-                and np.array_equal(self._pattern[1], A.indices) and np.array_equal(self._pattern[2], S.free))):
-            perm = None
-            kind = resolved_solver(self.solver_name)
-            if kind in ("pardiso", "pardiso-mixed", "pardiso-grid"):
-                perm = self._elimination_order(S, n) if kind == "pardiso-grid" else self._metis_order(S, n)
-                tm["ordering"] = time.perf_counter() - t0
-                t0 = time.perf_counter()  # "factorize": PARDISO's phases, not the order
-            self.solver = make_solver(self.solver_name, A.indptr, A.indices, nk, upper=True, perm=perm,
-                                      precision="mixed" if kind == "pardiso-mixed" else "double")
-            self._pattern = (A.indptr, A.indices, S.free)
-        self.solver.factorize(A.data)
-        tm["factorize"] = time.perf_counter() - t0
+        self._factorize(S, n)
         t0 = time.perf_counter()
         x = self.solver.solve(b)
 
@@ -832,12 +822,96 @@ class CutFEMMethod:
             u -= mean
             v -= mean
         p -= self._fluid_mean_pressure(p, cutq)
-        self._fill_interiors(u, particles, v, omega, disks)
+        if not self.keep_interiors:
+            self._fill_interiors(u, particles, v, omega, disks)
         tm["velocities"] = time.perf_counter() - t0
         err = np.zeros(n)  # the squirming constraint is exact in the unknowns
         sol = FlowSolution(u, u_b, p, v, omega, err, residual, reaction, tm)
         sol.active_nodes = act_node
+        sol.keeps_interiors = self.keep_interiors
         return sol
+
+    def _factorize(self, S: CutSystem, n: int) -> None:
+        """Factorise ``S.A`` (the ordering and the analysis again only when its pattern changed)."""
+        A, tm = S.A, S.tm
+        t0 = time.perf_counter()
+        if (self.solver is None or self._pattern is None or not (
+                self._pattern[0].shape == A.indptr.shape and np.array_equal(self._pattern[0], A.indptr)
+                and np.array_equal(self._pattern[1], A.indices) and np.array_equal(self._pattern[2], S.free))):
+            perm = None
+            kind = resolved_solver(self.solver_name)
+            if kind in ("pardiso", "pardiso-mixed", "pardiso-grid"):
+                perm = self._elimination_order(S, n) if kind == "pardiso-grid" else self._metis_order(S, n)
+                tm["ordering"] = time.perf_counter() - t0
+                t0 = time.perf_counter()  # "factorize": PARDISO's phases, not the order
+            self.solver = make_solver(self.solver_name, A.indptr, A.indices, A.shape[0], upper=True, perm=perm,
+                                      precision="mixed" if kind == "pardiso-mixed" else "double")
+            self._pattern = (A.indptr, A.indices, S.free)
+        self.solver.factorize(A.data)
+        tm["factorize"] = time.perf_counter() - t0
+
+    def slip_shares(self, particles: Particles, weights: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Each particle's share of the slip-driven part of a linear functional of the reactions,
+        ``J(x) = weights . reaction(x)`` (``weights`` on the constrained rows, 0 elsewhere): the
+        discrete reciprocal theorem.  The system's matrix does not depend on the slip and its load
+        is ``b = b_0 + sum_i b_i`` (``b_i`` the Nitsche load of particle ``i``), so
+        ``J(x) - J(x_0) = sum_i J_i``, ``x_0`` the flow with every slip 0, and with ``reaction =
+        A_full x - b_full`` on those rows and ``A`` symmetric::
+
+            J_i = z . b_i[free] - weights . b_i,     A z = q[free],   q = A_full^T weights,
+
+        one adjoint solve for all particles.  Returns ``(J_i, J(x), J(x_0))``, on one factorisation."""
+        F = self.fluid
+        n, nf = len(particles), F.n_dof
+        S = self.assemble(particles)
+        self._factorize(S, n)
+        N = len(S.x0)
+        fluid, extra = S.full_A
+        rows = F.constraints.dofs
+        w = np.zeros(N)
+        w[rows] = weights[rows]
+        q = fluid.T @ w[rows] + symmetric_matvec(extra, w)
+
+        def J(b, b_full):
+            x = S.x0.copy()
+            x[S.free] = self.solver.solve(b)
+            return float(w[rows] @ (fluid @ x + symmetric_matvec(extra, x)[rows] - b_full[rows]))
+
+        J_a = J(S.b, S.full_b)
+        J_0 = J(S.b - S.full_b[S.free], np.zeros(N))  # every slip 0: no Nitsche load
+        z = np.zeros(N)
+        z[S.free] = self.solver.solve(q[S.free])
+        if not self.keep_factor:
+            self.solver.release()
+        el, owner = S.nitsche_el, S.nitsche_owner
+        g = np.concatenate([F.edofs[el], nf + 3 * owner[:, None] + np.arange(3)[None, :]], axis=1)
+        y = z - w  # disjoint supports: the free unknowns and the constrained rows
+        per_group = np.einsum("kl,kl->k", S.nitsche_load, y[g])
+        return np.bincount(owner, weights=per_group, minlength=n), J_a, J_0
+
+    def interface_traction(self, particles: Particles, sol: FlowSolution) -> list[dict]:
+        """The fluid's traction ``sigma n = 2 mu D(u) n - p n`` on each disk's discrete interface, n
+        the fluid's outward normal (into the disk), from a solution solved with
+        ``keep_interiors`` (P2 only): per disk the points' weights ``w``, polar angles ``phi``,
+        normals ``n`` and the traction ``t`` (nq, 2)."""
+        if not self.p2 or not getattr(sol, "keeps_interiors", False):
+            raise ValueError("interface_traction needs the P2 element and a solve with keep_interiors")
+        F = self.fluid
+        out = []
+        for a in self._cut_geometry(particles)[1]:
+            _, D, _ = p2.basis_at(a.lam, F.G[a.elem])
+            sd = F.edofs[a.elem, :6]
+            Du = np.einsum("qk,qkc->qc", np.concatenate([sol.u[sd, 0], sol.u[sd, 1]], axis=1), D)  # xx, yy, sqrt2 xy
+            p = np.einsum("qa,qa->q", a.lam, sol.p[F.edofs[a.elem, -3:] - 2 * F.nv])
+            n, dxy = a.normal, Du[:, 2] / np.sqrt(2)
+            t = 2 * F.mu * np.stack([Du[:, 0] * n[:, 0] + dxy * n[:, 1], dxy * n[:, 0] + Du[:, 1] * n[:, 1]], axis=1)
+            out.append({"w": a.w, "phi": a.phi, "n": n, "t": t - p[:, None] * n})
+        return out
+
+    def interface_slip(self, particles: Particles, i: int, phi: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """Disk ``i``'s slip at interface points of polar angles ``phi``, tangential to the discrete
+        interface of normals ``n`` (as the Nitsche terms impose it)."""
+        return self._slip(particles, phi, n, np.full(len(phi), i, dtype=int))
 
     def _nd_setup(self):
         """What the elimination order needs of the mesh, once: the nodes' coordinates in quarter

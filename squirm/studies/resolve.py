@@ -13,18 +13,22 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import Particles
 from ..io import read
-from ..rheology import eta_app, eta_at_walls
+from ..rheology import eta_app, eta_at_walls, eta_shares
 from ..scenes import build_method, scene_from_file
 
 
-def resolve_step(path: str | Path, k: int, grid: int | None = None, passive: bool = False, method=None) -> dict:
+def resolve_step(path: str | Path, k: int, grid: int | None = None, passive: bool = False, method=None,
+                 shares: bool = False) -> dict:
     """Re-solve configuration ``k`` of the run in ``path`` (a run or trajectory file): ``eta_app``
     (rheometer) and the particle velocities, each beside the stored value and their largest
     relative difference, and each plate's own ``eta_top``, ``eta_bottom`` (``eta_at_walls``).
     ``grid``: on another grid; ``passive``: with every disk passive (alpha = 0; the passive flow
     of an active configuration).  Either way the stored values are
     those of the run, so the differences then measure the change, not round-off.  ``method``: a
-    method built for this run's box and parameters at that grid, to reuse across steps."""
+    method built for this run's box and parameters at that grid, to reuse across steps.
+    ``shares`` (rheometer, cut-FEM): instead, on one factorisation, ``eta_app``, ``eta_passive``
+    (the same configuration with alpha = 0) and each disk's exact share of their difference
+    (``rheology.eta_shares``)."""
     d = read(path)
     K = d["complete_steps"]
     if not 0 <= k < K:
@@ -36,9 +40,17 @@ def resolve_step(path: str | Path, k: int, grid: int | None = None, passive: boo
     alpha = 0.0 * d["alpha"] if passive else d["alpha"]
     P = Particles(d["position"]["value"][k], d["orientation"]["value"][k], alpha, c.radius, beta=c.beta)
     method = build_method(scene.box, c) if method is None else method
-    sol = method.solve(P)
     obs = d["observables"]
     out = {"step": k, "time": float(d["velocity"]["time"][k]), "grid": c.grid, "passive": passive}
+    if shares:
+        if scene.name != "rheometer" or not hasattr(method, "slip_shares") or passive:
+            raise InputError("--shares", "the shares of eta_app need an active rheometer run of the cut-FEM method")
+        parts, m_eta, m_passive = eta_shares(method, P, scene.box)
+        stored = float(obs["eta_app"]["value"][k])
+        out.update(eta_app=m_eta, eta_app_stored=stored, eta_app_difference=abs(m_eta - stored) / abs(stored),
+                   eta_passive=m_passive, shares=[float(x) for x in parts])
+        return out
+    sol = method.solve(P)
     if "fluid_velocity" in obs:
         u, w = obs["fluid_velocity"]["value"][k], obs["fluid_angular_velocity"]["value"][k]
         scale = max(float(np.abs(u).max()), float(np.abs(w).max()), 1e-300)
