@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..rheology import integrated_autocorrelation_time
+
 
 def area_below(t: np.ndarray, R: float) -> np.ndarray:
     """``A(t)``: the area of a disk of radius ``R`` below the height ``t`` from its centre."""
@@ -50,11 +52,22 @@ def folded(y: np.ndarray, theta: np.ndarray, H: float) -> tuple[np.ndarray, np.n
     return d, np.where(top, -px, px), np.where(top, -py, py)
 
 
+def _stderr(x: np.ndarray, fill: float) -> float:
+    """The standard error of the mean of a correlated series of frames, ``sqrt(2 tau_int var / n)``
+    (``rheology.integrated_autocorrelation_time``); a frame without a centre in the strip holds
+    the mean (no information)."""
+    k = np.isfinite(x)
+    if k.sum() < 2:
+        return float("nan")
+    x = np.where(k, x, fill)
+    return float(np.sqrt(2 * integrated_autocorrelation_time(x) * x[k].var(ddof=1) / k.sum()))
+
+
 def wall_profiles(y: np.ndarray, theta: np.ndarray, R: float, L: float, H: float, width: float) -> dict:
     """Folded profiles over frames ``y, theta`` (frames, disks): strips of ``width`` from the wall
     to the centre line; per strip the area fraction (of both halves' strips together), the number
     of centres per frame and the mean ``p_x``, ``p_y`` of those centres, with the standard error
-    over frames of the means (frames treated as independent: take them far enough apart)."""
+    of the mean from the series of the frames' means, correlated frames taken into account."""
     y, theta = np.atleast_2d(y), np.atleast_2d(theta)
     nb = int(np.floor(H / 2 / width + 1e-9))
     e = np.arange(nb + 1) * width
@@ -69,9 +82,6 @@ def wall_profiles(y: np.ndarray, theta: np.ndarray, R: float, L: float, H: float
         tot, n = s.sum(axis=0), counts.sum(axis=0)
         mean = np.divide(tot, n, out=np.full(nb, np.nan), where=n > 0)
         per_frame = np.divide(s, counts, out=np.full(s.shape, np.nan), where=counts > 0)
-        k = np.sum(counts > 0, axis=0)
-        dev = np.where(counts > 0, per_frame - np.nanmean(np.where(k > 0, per_frame, 0.0), axis=0), 0.0)
-        var = np.divide((dev ** 2).sum(axis=0), k - 1, out=np.full(nb, np.nan), where=k > 1)
         out[name] = mean
-        out[name + "_stderr"] = np.sqrt(var / np.maximum(k, 1))
+        out[name + "_stderr"] = np.array([_stderr(per_frame[:, b], mean[b]) for b in range(nb)])
     return out
