@@ -127,6 +127,14 @@ def describe_steady(r: dict) -> str:
             + ("; the window starts as late as allowed: still drifting?" if r.get("drifting") else ""))
 
 
+def correlated_stderr(x: np.ndarray) -> float:
+    """Standard error of the mean of a correlated series, ``sqrt(2 tau_int var / n)``
+    (``integrated_autocorrelation_time``); nan for fewer than two samples."""
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    return float(np.sqrt(2 * integrated_autocorrelation_time(x) * x.var(ddof=1) / n)) if n > 1 else float("nan")
+
+
 def steady_mean(series: np.ndarray) -> dict:
     """``eta_eff`` over the detected steady window (``mser_start``) with the standard error of a
     correlated series, ``sqrt(2 tau_int var / n)``; also the number of effective samples
@@ -141,7 +149,7 @@ def steady_mean(series: np.ndarray) -> dict:
     w = x[start:]
     tau = integrated_autocorrelation_time(w)
     n = len(w)
-    err = float(np.sqrt(2 * tau * w.var(ddof=1) / n)) if n > 1 else float("nan")
+    err = correlated_stderr(w)
     latest = (len(x) // 5 // 2) * 5  # mser_start's latest truncation: half the batches
     return {"mean": float(w.mean()), "stderr": err, "start": int(start), "n": int(n), "tau_int": tau,
             "n_eff": n / (2 * tau), "mean_late": float(w[n // 2:].mean()),

@@ -15,8 +15,8 @@ passive run file(s) of the same seed(s).
         --t0 2 --json decomposition.json --figure docs/figures/active_stress_by_layer_30.png
 
 Means over ``t >= t0``; errors ``sqrt(2 tau_int var / n)`` of each series as sampled
-(``rheology.integrated_autocorrelation_time``).  Several SHARES files (seeds) are pooled as
-independent runs: means over seeds, errors combined.
+(``rheology.correlated_stderr``).  Several SHARES files (seeds, with their --active and --passive
+in the same order) are analysed one by one: one JSON line and one curve each, not pooled.
 """
 
 from __future__ import annotations
@@ -28,15 +28,13 @@ import json
 import numpy as np
 
 from squirm.io import box_of, read
-from squirm.rheology import integrated_autocorrelation_time
+from squirm.rheology import correlated_stderr
 from squirm.studies.profiles import folded
 
 
 def mean_err(x) -> tuple[float, float]:
     x = np.asarray(x, dtype=float)
-    if len(x) < 2:
-        return float(x.mean()), float("nan")
-    return float(x.mean()), float(np.sqrt(2 * integrated_autocorrelation_time(x) * x.var(ddof=1) / len(x)))
+    return float(x.mean()), correlated_stderr(x)
 
 
 def one_seed(shares_path: str, active: str, passive: str, t0: float, width: float) -> dict:

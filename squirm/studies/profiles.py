@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rheology import integrated_autocorrelation_time
+from ..rheology import correlated_stderr
 
 
 def area_below(t: np.ndarray, R: float) -> np.ndarray:
@@ -53,14 +53,12 @@ def folded(y: np.ndarray, theta: np.ndarray, H: float) -> tuple[np.ndarray, np.n
 
 
 def _stderr(x: np.ndarray, fill: float) -> float:
-    """The standard error of the mean of a correlated series of frames, ``sqrt(2 tau_int var / n)``
-    (``rheology.integrated_autocorrelation_time``); a frame without a centre in the strip holds
-    the mean (no information)."""
+    """``rheology.correlated_stderr`` of a series of frames' means; a frame without a centre in
+    the strip holds the mean (no information) and does not count as a sample."""
     k = np.isfinite(x)
     if k.sum() < 2:
         return float("nan")
-    x = np.where(k, x, fill)
-    return float(np.sqrt(2 * integrated_autocorrelation_time(x) * x[k].var(ddof=1) / k.sum()))
+    return correlated_stderr(np.where(k, x, fill)) * np.sqrt(len(x) / k.sum())
 
 
 def wall_profiles(y: np.ndarray, theta: np.ndarray, R: float, L: float, H: float, width: float) -> dict:
