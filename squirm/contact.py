@@ -10,8 +10,9 @@ wall ``y = 0`` and its mirror images for the other walls.  Only gaps that can
 reach ``h`` within the step are kept (a neighbour search with ``cKDTree``); with
 none, the QP is not called.  Rotations are not projected (frictionless).
 
-Solvers: OSQP (tolerances 1e-12, polishing, warm start from the previous step's
-multipliers of the same gaps) and the paper's Uzawa iteration on the dual,
+Solvers: OSQP (ADMM to 1e-9 then polishing, so that the constraints hold to round-off; warm
+start from the previous step's multipliers of the same gaps, and a cold start where that fails)
+and the paper's Uzawa iteration on the dual,
 ``lambda <- max(0, lambda + rho (b - G V(lambda)))``, ``V(lambda) = V* + G^T lambda``.
 """
 
@@ -89,30 +90,40 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
     return Gaps(G, np.concatenate(b), np.concatenate(D), keys)
 
 
-def project_osqp(Vs: np.ndarray, gaps: Gaps, warm: dict | None = None, tol: float = 1e-9):
+def project_osqp(Vs: np.ndarray, gaps: Gaps, warm: dict | None = None, tol: float = 1e-9,
+                 max_iter: int = 50000):
     """``argmin 1/2 |V - V*|^2, G V >= b`` by OSQP; returns V, the multipliers (>= 0) and
     the iteration count.  ADMM to ``tol``, then OSQP's polishing solves the KKT system
     of the identified active set, which makes the constraints hold to round-off; if
-    they do not (polishing failed), the QP is solved again with ``tol = 1e-13``."""
+    they do not (polishing failed), the QP is solved again with ``tol = 1e-13``.  With a
+    warm start, both passes start from the previous step's multipliers; if neither ends
+    feasible to round-off (a warm start can leave the polish an active set it cannot solve,
+    and the tight pass stalls), both are repeated from a cold start.  Only if no pass
+    converges is it an error; otherwise the last converged pass is returned."""
     import osqp
 
     n2 = len(Vs)
     P = sp.eye(n2, format="csc")
     scale = 1.0 + np.abs(gaps.b).max()
-    x, y, its = None, None, 0
-    for t in (tol, 1e-13):
-        prob = osqp.OSQP()
-        prob.setup(P, -Vs, gaps.G.tocsc(), gaps.b, np.full(len(gaps.b), np.inf), eps_abs=t, eps_rel=t,
-                   polishing=True, verbose=False, max_iter=500000, scaling=10)
-        if warm:
-            y0 = -np.array([warm.get(k, 0.0) for k in gaps.keys])
-            prob.warm_start(x=Vs + gaps.G.T @ (-y0), y=y0)
-        res = prob.solve(raise_error=False)
-        if res.info.status not in ("solved", "solved inaccurate"):
-            raise RuntimeError(f"contact QP failed: {res.info.status}")
-        x, y, its = res.x, res.y, its + res.info.iter
-        if (gaps.b - gaps.G @ x).max() <= 1e-12 * scale:
-            break
+    x, y, its, status = None, None, 0, ""
+    for start in ([warm, None] if warm else [None]):
+        for t in (tol, 1e-13):
+            prob = osqp.OSQP()
+            prob.setup(P, -Vs, gaps.G.tocsc(), gaps.b, np.full(len(gaps.b), np.inf), eps_abs=t, eps_rel=t,
+                       polishing=True, verbose=False, max_iter=max_iter, scaling=10)
+            if start:
+                y0 = -np.array([start.get(k, 0.0) for k in gaps.keys])
+                prob.warm_start(x=Vs + gaps.G.T @ (-y0), y=y0)
+            res = prob.solve(raise_error=False)
+            its += res.info.iter
+            status = res.info.status
+            if status not in ("solved", "solved inaccurate"):
+                continue
+            x, y = res.x, res.y
+            if (gaps.b - gaps.G @ x).max() <= 1e-12 * scale:
+                return x, np.maximum(-y, 0.0), its
+    if x is None:
+        raise RuntimeError(f"contact QP failed: {status}")
     return x, np.maximum(-y, 0.0), its
 
 

@@ -166,3 +166,33 @@ def test_margin_is_honoured_by_placement_and_contacts(tmp_path, margin):
     assert np.all(d["observables"]["min_gap"]["value"] >= margin - 1e-9)
     assert d["observables"]["active_contacts"]["value"].sum() > 0
     assert min(gaps[1:]) < margin * 1.05  # some gap sits at the margin: the constraint is the margin, not h
+
+
+def _stalling_instance():
+    """A contact QP of the 30 % rheometer (seed 3, active, step 429 of a default campaign) with
+    the previous step's multipliers as warm start: from it, OSQP's polish fails at 1e-9 and the
+    1e-13 pass stalls (the campaign stopped on it); from a cold start both polish."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_warm_stall.npz")
+    box = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
+    gaps = near_gaps(box, d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    warm = {("p", int(i), int(j)): float(lam) for (i, j), lam in zip(d["warm_pairs"], d["warm_pairs_lam"])}
+    warm |= {("w", int(a), int(s), int(i)): float(lam) for (a, s, i), lam in zip(d["warm_walls"], d["warm_walls_lam"])}
+    return d["v"].ravel(), gaps, warm
+
+
+def test_a_warm_start_that_stalls_osqp_falls_back_to_a_cold_start():
+    Vs, gaps, warm = _stalling_instance()
+    assert len(gaps.b) > 1000 and np.sum(gaps.G @ Vs < gaps.b) > 200
+    assert sum(k in warm for k in gaps.keys) > 200  # the warm start names most of today's contacts
+    V, lam, _ = project_osqp(Vs, gaps, warm)
+    Vc, lamc, _ = project_osqp(Vs, gaps)
+    scale = 1.0 + np.abs(gaps.b).max()
+    # the KKT conditions of the projection, to round-off (measured 8e-17, 3e-16, 4e-17): feasible,
+    # V = V* + G^T lam with lam >= 0, complementary; and the same projection as from a cold start
+    # (it is unique; measured identical)
+    assert (gaps.b - gaps.G @ V).max() <= 1e-12 * scale
+    assert np.abs(V - Vs - gaps.G.T @ lam).max() <= 1e-12 * np.abs(Vs).max()
+    assert np.abs(lam * (gaps.G @ V - gaps.b)).max() <= 1e-12 * scale * max(1.0, lam.max())
+    assert np.abs(V - Vc).max() <= 1e-12 * np.abs(Vs).max()
