@@ -20,7 +20,7 @@ import json
 import math
 from pathlib import Path
 
-from squirm.studies.viscosity import collect
+from squirm.studies.viscosity import collect, table
 
 
 def pair(directory: Path, seed: int) -> dict:
@@ -33,10 +33,8 @@ def pair(directory: Path, seed: int) -> dict:
                            "t": r.steps * r.dt, "dt": r.dt, "start": s["start"], "tau_int": s["tau_int"]}
     if set(out) != {"active", "passive"}:
         raise SystemExit(f"{directory}: no active and passive run of seed {seed}")
-    a, p = out["active"], out["passive"]
-    d = (a["eta"] - p["eta"]) / p["eta"]
-    d_err = math.hypot(a["err"] / p["eta"], a["eta"] * p["err"] / p["eta"] ** 2)
-    return {**out, "diff": d, "diff_err": d_err}
+    row = table([r for r in collect(directory) if r.seed == seed and r.beta == 0.0], finished_only=False)[0]
+    return {**out, "diff": row["active_vs_passive"], "diff_err": row["active_vs_passive_err"]}
 
 
 def main() -> None:
