@@ -26,20 +26,22 @@ from pathlib import Path
 import numpy as np
 
 import squirm.scenes as scenes
-from squirm.geometry import Box
 from squirm.placement import check_configuration, random_placement
 
 
 def place(margin: float, seed: int, n: int = 450, radius: float = 0.015, phi: float = 0.06,
           attempts: int = 200_000) -> tuple[np.ndarray, np.ndarray]:
-    """Positions and orientations of ``scenes.rheometer``'s placement with ``attempts`` per particle."""
+    """Positions and orientations of ``scenes.rheometer``'s placement with ``attempts`` per particle,
+    every gap (pairs and walls) checked to be at least ``margin``."""
     default = scenes.random_placement
     scenes.random_placement = functools.partial(random_placement, attempts_per_particle=attempts)
     try:
         s = scenes.rheometer(scenes.Common(radius=radius, margin=margin, seed=seed, grid=367), n=n, phi=phi)
     finally:
         scenes.random_placement = default
-    return np.asarray(s.particles.x), np.asarray(s.particles.theta)
+    x = np.asarray(s.particles.x)
+    check_configuration(s.box, x, radius, margin)
+    return x, np.asarray(s.particles.theta)
 
 
 def main() -> None:
@@ -60,10 +62,10 @@ def main() -> None:
         print(f"{a.check_against}: step 0 reproduced bit for bit ({len(x)} disks)")
     if a.out:
         x, theta = place(a.margin, a.seed)
-        check_configuration(Box(1.0, 1.0, (True, False)), x, 0.015, a.margin)  # every gap >= the margin
         rows = "".join(f"{xi!r},{yi!r},{ti!r}\n" for (xi, yi), ti in zip(x.tolist(), theta.tolist()))
         a.out.write_text("x,y,theta\n" + rows)
         print(f"{a.out}: {len(x)} disks, every gap >= the margin {a.margin:.6g}")
+
 
 if __name__ == "__main__":
     main()
