@@ -199,37 +199,113 @@ def test_dissection_is_a_permutation_with_children_before_parents():
     assert sorted(D.post) == list(range(len(D.post)))
 
 
-_SIGTERM_DURING_METIS = """
+_SIGTERMS_DURING_METIS = """
 import signal, sys, time
 import numpy as np, scipy.sparse as sp
 from squirm.fem.ordering import _nested_dissection
-n = 500
+n = 200
 A = sp.diags([1.0, 1.0, 1.0, 1.0], [1, -1, n, -n], shape=(n * n, n * n)).tocsr()
 got = []
 signal.signal(signal.SIGTERM, lambda s, f: got.append(s))
 wt = np.ones(n * n, dtype=np.int64)
+first = _nested_dissection(A.indptr, A.indices, wt)
 print("ready", flush=True)
-t = time.time()
-while not got and time.time() - t < 20:
+calls, t = 0, time.time()
+while time.time() - t < float(sys.argv[1]):
     perm = _nested_dissection(A.indptr, A.indices, wt)
-    assert sorted(perm) == list(range(n * n))
-print("seen", got, flush=True)
+    assert np.array_equal(perm, first)  # seed 0: the same order every time
+    calls += 1
+print("calls", calls, "seen", len(got), flush=True)
 """
 
 
-def test_a_sigterm_during_the_metis_ordering_reaches_the_handler():
-    """METIS traps SIGTERM while it orders (and returns an error); the ordering is redone and
-    the signal handed back, so the run's handler sees it and no exception escapes.  Nearly all
-    of the child's time is spent inside METIS, so the signal lands there."""
+def _ordering_loop(seconds):
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", _SIGTERMS_DURING_METIS, str(seconds)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    return proc
+
+
+def test_sigterms_during_the_metis_ordering_reach_the_handler_and_nothing_else():
+    """A stream of SIGTERMs (a few ms apart) at a loop of orderings: each reaches the process's
+    handler, no ordering fails or differs, the process neither hangs nor crashes.  METIS traps
+    SIGTERM with a ``longjmp`` (``metis.py``); run in the process itself, every such loop
+    segfaulted (5 of 5)."""
+    import time
+
+    rng = np.random.default_rng()
+    proc = _ordering_loop(4.0)
+    sent = 0
+    while proc.poll() is None and sent < 300:
+        time.sleep(float(rng.uniform(0, 0.01)))
+        proc.terminate()
+        sent += 1
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    words = out.split()
+    calls, seen = int(words[1]), int(words[3])
+    assert calls >= 1 and 1 <= seen <= sent, out
+    assert "Traceback" not in err
+
+
+def test_the_metis_child_ignores_signals_and_ends_with_its_parent():
+    """The child blocks SIGINT and SIGTERM (a Ctrl-C or a SIGTERM to the process group leaves
+    it be) and leaves when its parent dies, a SIGKILL included: no orphan process."""
+    import os
+    import signal
     import subprocess
     import sys
     import time
 
-    proc = subprocess.Popen([sys.executable, "-c", _SIGTERM_DURING_METIS], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "ready"
-    time.sleep(0.7)
-    proc.terminate()
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
-    assert "seen [15]" in out and "Traceback" not in err
+    from squirm.fem import metis
+
+    wt = np.ones(4, dtype=np.int64)
+    xadj, adj = np.array([0, 1, 3, 5, 6]), np.array([1, 0, 2, 1, 3, 2])  # a path of 4 vertices
+    first = metis.nested_dissection(xadj, adj, wt)
+    assert sorted(first) == [0, 1, 2, 3]
+    child = metis._child["proc"]
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        os.kill(child.pid, sig)
+    time.sleep(0.2)
+    assert child.poll() is None
+    assert np.array_equal(metis.nested_dissection(xadj, adj, wt), first)
+    assert metis._child["proc"] is child  # the same child answered
+
+    script = ("import sys, numpy as np\nfrom squirm.fem import metis\n"
+              "metis.nested_dissection([0, 1, 2], [1, 0], np.ones(2, dtype=np.int64))\n"
+              "print(metis._child['proc'].pid, flush=True)\nsys.stdin.read()\n")
+    parent = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    pid = int(parent.stdout.readline())
+    parent.kill()
+    parent.wait()
+    t0 = time.time()
+    while time.time() - t0 < 20 and os.path.exists(f"/proc/{pid}") and "Z" not in _state(pid):
+        time.sleep(0.05)
+    assert not os.path.exists(f"/proc/{pid}") or "Z" in _state(pid)
+
+
+def _state(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "gone"
+
+
+def test_a_metis_child_that_was_killed_is_started_again():
+    import os
+    import signal
+
+    from squirm.fem import metis
+
+    wt = np.ones(3, dtype=np.int64)
+    xadj, adj = np.array([0, 1, 3, 4]), np.array([1, 0, 2, 1])
+    first = metis.nested_dissection(xadj, adj, wt)
+    old = metis._child["proc"]
+    os.kill(old.pid, signal.SIGKILL)
+    old.wait()
+    assert np.array_equal(metis.nested_dissection(xadj, adj, wt), first)
+    assert metis._child["proc"] is not old

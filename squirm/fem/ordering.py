@@ -294,33 +294,11 @@ def _node_graph(indptr, indices, keep, dof_node, n_nodes):  # pragma: no cover -
 
 
 def _nested_dissection(xadj, adj, wt):
-    """METIS's nested dissection, seed 0.  METIS traps SIGTERM while it runs (GKlib's error
-    signal): a SIGTERM that arrives mid-ordering makes it jump out of its handler and return
-    an error, with SIGTERM left blocked.  Then SIGTERM is unblocked and the process's handler
-    put back, the order is computed again, and the signal is handed back (to that handler, or
-    to the default action it would have had)."""
-    import signal
-    import threading
+    """METIS's nested dissection, seed 0, in a child process that keeps the run's signals
+    away from METIS (``metis.py``: METIS traps SIGTERM with a ``longjmp``)."""
+    from .metis import nested_dissection
 
-    import pymetis
-
-    def nd():
-        return pymetis.nested_dissection(pymetis.CSRAdjacency(xadj, adj), vweights=wt,
-                                         options=pymetis.Options(seed=0))[0]
-
-    main = threading.current_thread() is threading.main_thread()
-    handler = signal.getsignal(signal.SIGTERM) if main else None
-    try:
-        return nd()
-    except RuntimeError:
-        if not main:
-            raise
-        restore = handler if handler is not None else signal.SIG_DFL
-        signal.signal(signal.SIGTERM, restore)
-        perm = nd()  # METIS puts back the handler it found on entry: ``restore``
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
-        signal.raise_signal(signal.SIGTERM)
-        return perm
+    return nested_dissection(xadj, adj, wt)
 
 
 def metis_order(indptr: np.ndarray, indices: np.ndarray, keep: np.ndarray, vertex: np.ndarray, ends: np.ndarray,
