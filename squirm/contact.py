@@ -90,6 +90,21 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
     return Gaps(G, np.concatenate(b), np.concatenate(D), keys)
 
 
+def _solve(make):
+    """``make().solve()``, made again and solved again while a SIGINT interrupts it: OSQP
+    catches SIGINT while it iterates and returns "interrupted", so the signal is then handed on
+    to the process's handler (``squirm run``: finish the step, close the file), and the
+    result is the uninterrupted solve's (the same setup and start)."""
+    import signal
+
+    interrupted = False
+    while (res := make().solve(raise_error=False)).info.status == "interrupted":
+        interrupted = True
+    if interrupted:
+        signal.raise_signal(signal.SIGINT)
+    return res
+
+
 def project_osqp(Vs: np.ndarray, gaps: Gaps, warm: dict | None = None, tol: float = 1e-9,
                  max_iter: int = 50000):
     """``argmin 1/2 |V - V*|^2, G V >= b`` by OSQP; returns V, the multipliers (>= 0) and
@@ -104,17 +119,21 @@ def project_osqp(Vs: np.ndarray, gaps: Gaps, warm: dict | None = None, tol: floa
 
     n2 = len(Vs)
     P = sp.eye(n2, format="csc")
+    G = gaps.G.tocsc()
     scale = 1.0 + np.abs(gaps.b).max()
     x, y, its, status = None, None, 0, ""
     for start in ([warm, None] if warm else [None]):
         for t in (tol, 1e-13):
-            prob = osqp.OSQP()
-            prob.setup(P, -Vs, gaps.G.tocsc(), gaps.b, np.full(len(gaps.b), np.inf), eps_abs=t, eps_rel=t,
-                       polishing=True, verbose=False, max_iter=max_iter, scaling=10)
-            if start:
-                y0 = -np.array([start.get(k, 0.0) for k in gaps.keys])
-                prob.warm_start(x=Vs + gaps.G.T @ (-y0), y=y0)
-            res = prob.solve(raise_error=False)
+            def make(t=t, start=start):
+                prob = osqp.OSQP()
+                prob.setup(P, -Vs, G, gaps.b, np.full(len(gaps.b), np.inf), eps_abs=t, eps_rel=t,
+                           polishing=True, verbose=False, max_iter=max_iter, scaling=10)
+                if start:
+                    y0 = -np.array([start.get(k, 0.0) for k in gaps.keys])
+                    prob.warm_start(x=Vs + gaps.G.T @ (-y0), y=y0)
+                return prob
+
+            res = _solve(make)
             its += res.info.iter
             status = res.info.status
             if status not in ("solved", "solved inaccurate"):

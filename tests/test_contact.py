@@ -196,3 +196,64 @@ def test_a_warm_start_that_stalls_osqp_falls_back_to_a_cold_start():
     assert np.abs(V - Vs - gaps.G.T @ lam).max() <= 1e-12 * np.abs(Vs).max()
     assert np.abs(lam * (gaps.G @ V - gaps.b)).max() <= 1e-12 * scale * max(1.0, lam.max())
     assert np.abs(V - Vc).max() <= 1e-12 * np.abs(Vs).max()
+
+
+_SIGINTS_DURING_OSQP = """
+import signal, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_contact import _stalling_instance
+from squirm.contact import project_osqp
+Vs, gaps, _ = _stalling_instance()
+first = project_osqp(Vs, gaps)
+seen = 0
+def handler(s, f):
+    global seen
+    seen += 1
+    print("seen", seen, flush=True)
+signal.signal(signal.SIGINT, handler)
+print("ready", flush=True)
+while True:
+    V, lam, its = project_osqp(Vs, gaps)
+    assert np.array_equal(V, first[0]) and np.array_equal(lam, first[1]) and its == first[2]
+"""
+
+
+def test_a_sigint_during_the_contact_qp_reaches_the_handler_and_leaves_the_projection():
+    """OSQP catches SIGINT while it iterates and returns "interrupted".  Each of 40 SIGINTs at a
+    loop of projections must reach the process's handler (acknowledged before the next is
+    sent), and every projection equal the uninterrupted one bit for bit (iterations included).
+    Most of the loop's time is in OSQP's iterations, so most signals land there; before the
+    fix the first of them was lost."""
+    import queue
+    import signal
+    import subprocess
+    import sys
+    import threading
+    import time
+    from pathlib import Path
+
+    proc = subprocess.Popen([sys.executable, "-c", _SIGINTS_DURING_OSQP, str(Path(__file__).parent)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x.strip()) for x in proc.stdout], daemon=True).start()
+
+    def next_seen():  # OSQP prints "Solver interrupted" (C stdout) besides
+        while (line := lines.get(timeout=10.0)) is not None and not line.startswith("seen"):
+            pass
+        return line
+
+    try:
+        assert lines.get(timeout=60) == "ready"
+        rng = np.random.default_rng()
+        for k in range(1, 41):
+            time.sleep(float(rng.uniform(0, 0.02)))
+            proc.send_signal(signal.SIGINT)
+            try:
+                assert next_seen() == f"seen {k}"
+            except queue.Empty:
+                pytest.fail(f"SIGINT {k} never reached the handler")
+    finally:
+        proc.kill()
+        _, err = proc.communicate(timeout=30)
+    assert "Traceback" not in err, err
