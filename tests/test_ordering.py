@@ -280,7 +280,7 @@ def test_the_metis_child_ignores_signals_and_ends_with_its_parent():
     parent = subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     pid = int(parent.stdout.readline())
     parent.kill()
-    parent.wait()
+    parent.communicate()
     t0 = time.time()
     while time.time() - t0 < 20 and os.path.exists(f"/proc/{pid}") and "Z" not in _state(pid):
         time.sleep(0.05)

@@ -24,6 +24,7 @@ block the signals first.
 
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import subprocess
@@ -103,6 +104,7 @@ def nested_dissection(xadj, adjncy, vweights) -> np.ndarray:
         for attempt in (0, 1):  # a child that has ended (killed, out of memory) is started again, once
             if _child.get("pid") != os.getpid():
                 _child.update(proc=_start(), pid=os.getpid())
+                atexit.register(_stop, _child["proc"])
             proc = _child["proc"]
             try:
                 return _exchange(proc, arrays)
