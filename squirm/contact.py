@@ -18,6 +18,7 @@ and the paper's Uzawa iteration on the dual,
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -91,18 +92,34 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
 
 
 def _solve(make):
-    """``make().solve()``, made again and solved again while a SIGINT interrupts it: OSQP
-    catches SIGINT while it iterates and returns "interrupted", so the signal is then handed on
-    to the process's handler (``squirm run``: finish the step, close the file), and the
-    result is the uninterrupted solve's (the same setup and start)."""
+    """``make().solve()``, with every SIGINT that OSQP catches handed on to the process's
+    handler (``squirm run``: finish the step, close the file).  OSQP takes SIGINT for itself
+    while it solves: one between two iterations stops it ("interrupted"), and the problem is
+    then made and solved again from the same start, so that the result is the uninterrupted
+    solve's; one after its last check (the polish) is only recorded (``osqp_is_interrupted``,
+    set until the next solve)."""
     import signal
 
-    interrupted = False
-    while (res := make().solve(raise_error=False)).info.status == "interrupted":
-        interrupted = True
-    if interrupted:
+    caught = False
+    while True:
+        prob = make()
+        res = prob.solve(raise_error=False)
+        is_interrupted = _osqp_is_interrupted(prob.ext.__file__)
+        caught |= bool(is_interrupted and is_interrupted())
+        if res.info.status != "interrupted":
+            break
+    if caught:
         signal.raise_signal(signal.SIGINT)
     return res
+
+
+@functools.cache
+def _osqp_is_interrupted(path: str):
+    """``osqp_is_interrupted`` of the loaded OSQP extension at ``path`` (``dlopen`` of a loaded
+    library returns it, statics and all); None if this build has no interrupt listener."""
+    import ctypes
+
+    return getattr(ctypes.CDLL(path), "osqp_is_interrupted", None)
 
 
 def project_osqp(Vs: np.ndarray, gaps: Gaps, warm: dict | None = None, tol: float = 1e-9,

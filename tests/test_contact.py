@@ -223,8 +223,9 @@ def test_a_sigint_during_the_contact_qp_reaches_the_handler_and_leaves_the_proje
     """OSQP catches SIGINT while it iterates and returns "interrupted".  Each of 40 SIGINTs at a
     loop of projections must reach the process's handler (acknowledged before the next is
     sent), and every projection equal the uninterrupted one bit for bit (iterations included).
-    Most of the loop's time is in OSQP's iterations, so most signals land there; before the
-    fix the first of them was lost."""
+    Most of the loop's time is in OSQP's iterations, so most signals land there: in the process
+    alone the first such SIGINT was lost; handing on only those that stopped OSQP
+    ("interrupted") still lost one after its last check in 7 of 10 loops beside a busy core."""
     import queue
     import signal
     import subprocess
