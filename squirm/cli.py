@@ -342,6 +342,9 @@ def info_cmd(file: Annotated[Path, typer.Argument(help="A run's HDF5 file.")],
     from .io import read
     from .studies.resolve import resolve_step
 
+    if file.is_dir() and (file / "manifest.csv").is_file():
+        raise InputError("FILE", f"{file} is a campaign's directory, not a run file: its table is "
+                                 f"squirm viscosity --status {file}; a run: squirm info {file}/RUN.h5")
     with _user_file("FILE"):
         d = read(input_file(file, "FILE"))
         rows = report.info_rows(d) + (report.resolve_rows(resolve_step(file, resolve)) if resolve is not None else [])

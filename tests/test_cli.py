@@ -141,4 +141,6 @@ def test_out_of_range_indices_and_paths_of_the_wrong_kind_are_one_line(tmp_path,
                  ["run", "single", "--config", str(d)], ["sweep", str(d)],
                  ["run", "rheometer", "--init", str(d), "--grid", "40", "--radius", "0.1", "--steps", "1"]):
         assert "is a directory, not a file" in _one_line_exit_2(capsys, args), args
+    (d / "manifest.csv").write_text("run\n")  # a campaign's directory: info names the command for it
+    assert f"squirm viscosity --status {d}" in _one_line_exit_2(capsys, ["info", str(d)])
     assert main(["plot", str(run), "--step", "-1", "--kind", "snapshot", "--out", str(d)]) == 0  # in range: fine
