@@ -230,8 +230,9 @@ def _ordering_loop(seconds):
 
 
 def test_sigterms_during_the_metis_ordering_reach_the_handler_and_nothing_else():
-    """A stream of SIGTERMs (a few ms apart) at a loop of orderings: each reaches the process's
-    handler, no ordering fails or differs, the process neither hangs nor crashes.  METIS traps
+    """A stream of SIGTERMs (a few ms apart) at a loop of orderings reaches the process's
+    handler (one sent while another is still pending merges with it, so it may see fewer than
+    were sent), no ordering fails or differs, the process neither hangs nor crashes.  METIS traps
     SIGTERM with a ``longjmp`` (``metis.py``); run in the process itself, every such loop
     segfaulted (5 of 5)."""
     import time
