@@ -1,7 +1,8 @@
 """The cost of one time step, split by phase, with peak memory (JSON on stdout); the table of
 docs/performance.md is ``--accuracy-per-second``; ``--default-scenes`` times every scene at the
 grid ``--grid auto`` picks (docs/accuracy.md#choosing-the-grid---grid-auto); ``--scaling``, how the
-step outside PARDISO and METIS grows with N and the grid.
+step outside PARDISO and METIS grows with N and the grid; ``--multipole``, the multipole method
+against the cut-FEM default step at one and two threads (``multipole_rows``).
 
 ``--accuracy-per-second``: the 30 % rheometer (450 disks of R = 0.015) and the biperiodic
 suspension at grid auto with each solver path, each row in its own process, the median of
@@ -29,8 +30,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import tempfile
 import time
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import skfem
@@ -43,6 +47,8 @@ from squirm.fem.penalty import PenaltyMethod
 from squirm.geometry import Box, Particles
 from squirm.io import Writer
 from squirm.stepper import Simulation
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def skfem_full_assembly(smesh, centre, R, eps):
@@ -179,13 +185,28 @@ def bench_suspension(grid: int, n: int, method: str, R: float, repeat: int, naiv
     return row
 
 
+SHEARED = ROOT / "research/decisive_runs/trajectories/rheometer_0.318_active_s2.h5"
+
+
+def sheared_particles(step: int = 400):
+    """Step ``step`` of the committed seed-2 active 30 % trajectory: 450 disks of R = 0.015 in the
+    sheared state, the nearest gaps at the margin (0.269 R) between disks and to the walls."""
+    from squirm.geometry import Particles
+    from squirm.io.run import load
+
+    run = load(SHEARED)
+    return Particles(run.position[step], run.orientation[step], run.alpha, run.R,
+                     beta=float(run.parameters["beta"]))
+
+
 def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.015, repeat: int = 3,
                 seed: int = 0) -> dict:
     """One row of the accuracy-per-second table: the full step (fluid solve by phase, contacts,
-    HDF5 output) of ``scene`` (rheometer or suspension) with ``n`` disks of radius ``R``, the
-    grid (``auto`` or a number) and the solver, median over ``repeat`` steps after a warm-up
-    step; the particle velocities of the first measured step are kept for the comparison of
-    solver paths (``--compare``)."""
+    HDF5 output) of ``scene`` (rheometer or suspension; ``rheometer@K``: the rheometer started
+    from step K of the sheared trajectory ``SHEARED``) with ``n`` disks of radius ``R``, the
+    grid (``auto`` or a number) and the solver (``multipole:TOL``: the multipole method at that
+    tolerance, no grid), median over ``repeat`` steps after a warm-up step; the particle
+    velocities of the first measured step are kept for the comparison of solver paths."""
     import resource
 
     from squirm import scenes as S
@@ -194,8 +215,14 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
     from squirm.scenes import Common, build_method
 
     keep_freed_memory()  # as a run does (runner.run_scene); SQUIRM_GLIBC_DEFAULTS=1 measures without
-    c = Common(grid=grid, radius=R, solver=solver, seed=seed)
+    scene, _, start = scene.partition("@")
+    if solver.startswith("multipole:"):
+        c = Common(method="multipole", tol=float(solver.split(":")[1]), radius=R, seed=seed)
+    else:
+        c = Common(grid=grid, radius=R, solver=solver, seed=seed)
     sc = getattr(S, scene)(c, n=n) if scene in ("rheometer", "suspension") else getattr(S, scene)(c)
+    if start:
+        sc = replace(sc, particles=sheared_particles(int(start)))
     t0 = time.perf_counter()
     c = sc.common  # the scene's options, its grid resolved
     m = build_method(sc.box, c)
@@ -216,7 +243,7 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
                 w.flush()
                 t3 = time.perf_counter()
                 resid.append(rec.solution.residual)
-                pert.append(getattr(m.solver, "perturbed", -1))
+                pert.append(getattr(getattr(m, "solver", None), "perturbed", -1))
                 if k == 0:
                     V = np.c_[rec.solution.v, rec.solution.omega].tolist()
                     continue  # warm-up: numba compilation, first-touch allocations, OSQP set-up
@@ -226,8 +253,11 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
                 for key, v in rec.solution.timings.items():
                     phases.setdefault(key, []).append(v)
     return {"scene": scene, "grid": c.grid, "grid_auto": c.grid_auto, "solver": solver, "n": len(sc.particles),
-            "R": R, "R_over_dx": R * c.grid, "margin": c.margin, "area_fraction": sc.extra.get("area_fraction"),
-            "n_dof": m.fluid.n_dof, "threads": int(os.environ.get("MKL_NUM_THREADS", os.cpu_count() or 1)),
+            "R": R, "R_over_dx": R * c.grid if hasattr(m, "fluid") else None, "margin": c.margin,
+            "area_fraction": sc.extra.get("area_fraction"),
+            "n_dof": m.fluid.n_dof if hasattr(m, "fluid") else None, "method": c.method,
+            "series_terms": rec.solution.p if c.method == "multipole" else None,
+            "threads": int(os.environ.get("MKL_NUM_THREADS", os.cpu_count() or 1)),
             "setup_s": setup, "step_s": float(np.median(step)), "steps_measured": len(step),
             "contacts_s": float(np.median(cont)), "output_s": float(np.median(out)),
             "phases_s": {k: float(np.median(v)) for k, v in phases.items()},
@@ -237,7 +267,6 @@ def bench_scene(scene: str, grid: str, solver: str, n: int = 450, R: float = 0.0
 
 def _scene_subprocess(args: str, env_threads: int | None = None) -> dict:
     import subprocess
-    import sys
 
     env = dict(os.environ)
     if env_threads:
@@ -311,6 +340,45 @@ def default_scenes(repeat: int) -> dict:
             r.pop("V_step0", None)
         rows[scene]["ratio_step_now_to_before"] = rows[scene]["now"]["step_s"] / rows[scene]["before"]["step_s"]
     return {"scenes": rows}
+
+
+MULTIPOLE_TOLS = ("1e-6", "1e-2")  # the issue's per-particle accuracy and the cut-FEM promise (--tol 0.01)
+
+
+def multipole_rows(repeat: int, threads=(1, 2)) -> dict:
+    """The multipole method against the cut-FEM default step, in the same run, each row in its own
+    process: the 30 % rheometer from the sheared state (``rheometer@400``: 450 disks, gaps at the
+    margin) at cut-FEM's ``--grid auto`` and the grid it chose before the paper-scale factors (400),
+    and the 300-disk suspension (R = 0.0195) at ``--grid auto``; the multipole method at
+    ``MULTIPOLE_TOLS``; at each thread count.  The particle errors of each row are those of its
+    first solve (the same configuration for every row) against the multipole method at 1e-10:
+    the worst velocity over the mean speed and the worst rotation over the mean ``|omega|``."""
+    cases = {"rheometer": ("rheometer@400", 450, 0.015, ("auto", "400")),
+             "suspension": ("suspension", 300, 0.0195, ("auto",))}
+    out = {}
+    for name, (scene, n, R, grids) in cases.items():
+        ref = _scene_subprocess(f"{scene},auto,multipole:1e-10,0,{n},{R}", 1)
+        V0 = np.array(ref["V_step0"])
+        rows = {}
+        for t in threads:
+            cells = [(f"cutfem_grid_{g}", f"{scene},{g},pardiso,{repeat},{n},{R}") for g in grids]
+            cells += [(f"multipole_{tol}", f"{scene},auto,multipole:{tol},{repeat},{n},{R}") for tol in MULTIPOLE_TOLS]
+            for key, args in cells:
+                r = _scene_subprocess(args, t)
+                V = np.array(r.pop("V_step0"))
+                r["worst_dv_over_mean_speed"] = float(np.abs(V[:, :2] - V0[:, :2]).max()
+                                                      / np.hypot(*V0[:, :2].T).mean())
+                r["worst_domega_over_mean_abs_omega"] = float(np.abs(V[:, 2] - V0[:, 2]).max()
+                                                              / np.abs(V0[:, 2]).mean())
+                rows[f"{key}_threads_{t}"] = r
+                print(json.dumps({"case": name, "row": f"{key}_threads_{t}", "step_s": r["step_s"],
+                                  "peak_memory_GB": r["peak_memory_GB"]}), file=sys.stderr, flush=True)
+            base = rows[f"cutfem_grid_{grids[0]}_threads_{t}"]["step_s"]
+            for tol in MULTIPOLE_TOLS:
+                rows[f"ratio_cutfem_auto_over_multipole_{tol}_threads_{t}"] = (
+                    base / rows[f"multipole_{tol}_threads_{t}"]["step_s"])
+        out[name] = {"reference_series_terms": ref["series_terms"], "rows": rows}
+    return out
 
 
 SOLVER_PHASES = ("ordering", "factorize", "solve")  # METIS and PARDISO (its substitution and residual check)
@@ -427,6 +495,8 @@ def main():
     ap.add_argument("--scene-row", default="", help=argparse.SUPPRESS)
     ap.add_argument("--default-scenes", action="store_true",
                     help="each scene's step at its --grid auto grid, now and before the margin rows")
+    ap.add_argument("--multipole", action="store_true",
+                    help="the multipole method against the cut-FEM default step (rheometer, suspension; 1, 2 threads)")
     ap.add_argument("--accuracy-per-second", action="store_true",
                     help="the rheometer and suspension at grid auto, per solver path (docs/performance.md)")
     a = ap.parse_args()
@@ -442,6 +512,9 @@ def main():
     meta = {"cores": os.cpu_count(), "memory_GB": os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30}
     if a.default_scenes:
         emit("default_scenes", **meta, **default_scenes(a.repeat))
+        return
+    if a.multipole:
+        emit("step_multipole", **meta, **multipole_rows(a.repeat))
         return
     if a.accuracy_per_second:
         emit("accuracy_per_second", **meta, **accuracy_per_second(a.repeat))

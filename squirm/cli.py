@@ -229,9 +229,10 @@ def _ensemble_interrupts(out_dir: Path, command: str):
 @app.command("convergence")
 def convergence_cmd(
     case: Annotated[str, typer.Option(help="single (exact speed), pair, wall (Richardson), shear-disk (omega = -gamma_dot/2).")] = "single",
-    methods: Annotated[str, typer.Option(help="Methods, comma separated: cutfem, penalty, lagrange.")] = "cutfem,penalty,lagrange",
+    methods: Annotated[str, typer.Option(help="Methods, comma separated: cutfem, penalty, lagrange, multipole.")] = "cutfem,penalty,lagrange",
     grids: Annotated[str, typer.Option(help="Cells per unit length, comma separated (the space study).")] = "40,80,160",
     eps: Annotated[str, typer.Option("--eps", help="Penalty parameters eps [dimensionless], comma separated (penalty only).")] = "1e-2,1e-3,1e-4",
+    tols: Annotated[str, typer.Option(help="Series tolerances [fraction of alpha/2], comma separated (multipole only: the terms per series follow).")] = "1e-2,1e-4,1e-6,1e-8",
     radius: opt.RadiusOpt = 0.05,
     dts: Annotated[Optional[str], typer.Option(help="Time steps [time units], comma separated: instead of the space study, the pair trajectory's error in dt on the first grid.")] = None,
     integrators: Annotated[str, typer.Option(help="With --dts: integrators, comma separated (euler, ab2, rk2).")] = "euler,ab2,rk2",
@@ -241,7 +242,7 @@ def convergence_cmd(
     """Error against run time: the table, CSV and figure a user reads to pick --grid, --eps and --dt."""
     from .studies import convergence as cv
 
-    study = cv.check_study(case, methods, grids, eps, radius, dts, integrators, t_end, out_dir)
+    study = cv.check_study(case, methods, grids, eps, radius, dts, integrators, t_end, out_dir, tols)
     with report.counter(study.label, len(study.jobs)) as advance:
         res = cv.run_study(study, advance)
     report.rows_table(res.rows, res.columns, res.title)

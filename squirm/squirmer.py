@@ -103,7 +103,7 @@ def exact_exterior(x, centre, theta, alpha, R, beta=0.0):
 # FEM converged to 1e-8 (docs/physics.md#exact-values): biperiodic with the zero-mean-velocity gauge,
 # and the closed box with no-slip walls.  Keyed by radius.
 EXACT_SPEED_UNIT_BOX = {
-    "periodic": {0.015: 0.499647, 0.05: 0.496073, 0.1: 0.484270},
+    "periodic": {0.015: 0.499646571, 0.05: 0.496072643, 0.1: 0.484269508},  # the multipole series
     "walls": {0.015: 0.499203, 0.05: 0.491214, 0.1: 0.465768},
 }
 

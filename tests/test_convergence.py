@@ -27,6 +27,24 @@ def test_space_study_writes_table_csv_and_figure(tmp_path, capsys):
     assert "rel_error" in capsys.readouterr().out
 
 
+def test_multipole_rows_and_the_series_reference(tmp_path):
+    """The multipole rows are series tolerances; with them in the study the wall case's reference
+    is the series at 1e-12, which cut-FEM converges onto (its error falls with the grid, at about
+    second order or better), and each row of the series meets its own tolerance against it."""
+    rc = main(["convergence", "--case", "wall", "--methods", "cutfem,multipole", "--grids", "40,80",
+               "--tols", "1e-2,1e-6", "--out", str(tmp_path)])
+    assert rc == 0
+    rows = _rows(tmp_path / "convergence.csv")
+    series = [r for r in rows if r["method"] == "multipole"]
+    cut = [r for r in rows if r["method"] == "cutfem"]
+    assert [float(r["tol"]) for r in series] == [1e-2, 1e-6] and all(r["grid"] == "" for r in series)
+    assert all(r["reference_kind"].startswith("multipole at 1e-12") for r in rows)
+    assert int(series[1]["series_terms"]) > int(series[0]["series_terms"])
+    # rotations are held to the tolerance of alpha/2 = 0.5; the value is omega (D = 1.5)
+    assert all(float(r["rel_error"]) * abs(float(r["value"])) < float(r["tol"]) * 0.5 for r in series)
+    assert float(cut[1]["rel_error"]) < float(cut[0]["rel_error"]) / 3
+
+
 def test_time_study_orders(tmp_path):
     rc = main(["convergence", "--case", "pair", "--dts", "0.1,0.05", "--integrators", "euler,rk2",
                "--grids", "24", "--radius", "0.1", "--t-end", "0.2", "--out", str(tmp_path)])
@@ -45,7 +63,8 @@ def test_richardson_recovers_a_known_limit():
 
 def test_bad_lists_are_one_line_errors(tmp_path, capsys):
     for args, opt in ((["--grids", "a,b"], "--grids"), (["--case", "triple"], "--case"),
-                      (["--methods", "fem"], "--methods"), (["--dts", "0.1", "--case", "single"], "--dts")):
+                      (["--methods", "fem"], "--methods"), (["--dts", "0.1", "--case", "single"], "--dts"),
+                      (["--tols", "2"], "--tols")):
         assert main(["convergence", *args, "--out", str(tmp_path)]) == 2
         e = capsys.readouterr().err.strip()
         assert len(e.splitlines()) == 1 and opt in e

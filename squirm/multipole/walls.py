@@ -46,11 +46,14 @@ def wall_modes(R: float, L: float, y_min: float, order: int, eps: float = 1e-17,
     """Number of Fourier modes ``M`` past which every wall term ``e^{-kappa m y} (kappa m R)^n / n!``
     (``n <= order``, ``y >= y_min``, the nearest centre's height) is below ``eps``."""
     kappa = 2 * math.pi / L
-    lf = [math.lgamma(n + 1) for n in range(order + 1)]
-    for M in range(1, cap):
-        x = kappa * M * R
-        if max(n * math.log(x) - lf[n] for n in range(order + 1)) - kappa * M * y_min < math.log(eps):
-            return M
+    n = np.arange(order + 1)
+    lf = np.array([math.lgamma(k + 1) for k in n])
+    for start in range(1, cap, 2048):  # blocks of modes, the first that is below wins
+        m = np.arange(start, min(start + 2048, cap))
+        worst = (n[None, :] * np.log(kappa * m * R)[:, None] - lf).max(axis=1) - kappa * m * y_min
+        below = np.nonzero(worst < math.log(eps))[0]
+        if len(below):
+            return int(m[below[0]])
     return cap
 
 
@@ -99,8 +102,8 @@ def _taylor_of_modes(z, R, L, H, M, X1, Y2, X4, Y3, mf, eps, alpha, delta):
             x = q * R
             lo = -q * (yj - R) < math.log(eps)  # e^{iqz}: e^{-q y_j}
             hi = -q * (H - yj - R) < math.log(eps)  # e^{-iqz} scaled: e^{-q (H - y_j)}
-            if lo and hi:
-                continue
+            if lo and hi:  # both only grow with m
+                break
             if not lo:
                 t = math.exp(-q * yj) * complex(math.cos(q * xj), math.sin(q * xj))
                 for mm in range(mf):

@@ -20,6 +20,12 @@ symbolic analysis), and its error against
   is 4e-5 at R/dx = 10), else of each series itself.  A per-method reference
   would flatter a method that converges slowly to a wrong value.
 
+The multipole method (``--methods multipole``) has no grid: its rows are the series tolerances
+``--tols`` (the terms per series follow from each, ``squirm.multipole``).  With it in the study,
+every case but ``single`` takes its reference from the series at ``REFERENCE_TOL`` instead of a
+Richardson extrapolation (``pair``, ``wall``) or the small-R limit (``shear-disk``): an
+independent method, converged far below every row, walls included.
+
 Time study (``--dts``): the pair trajectory to ``t_end`` on one mesh with each
 integrator and step; the error of the final state (positions and orientations)
 against the finest step of ``rk2`` and the observed order between steps.
@@ -38,7 +44,7 @@ import numpy as np
 
 from ..errors import InputError, output_dir
 from ..geometry import Box, Particles
-from ..scenes import METHODS, Common, build_method, check_common, parse_list
+from ..scenes import MESH_FREE, METHODS, Common, build_method, check_common, parse_list
 from ..squirmer import exact_exterior, reference_speed
 from ..stepper import INTEGRATORS, Simulation
 
@@ -67,6 +73,9 @@ CASES = {
 }
 
 
+REFERENCE_TOL = 1e-12  # the series tolerance of the pair and wall references
+
+
 def exterior_l2(method, sol, R: float, beta: float = 0.0) -> float:
     """Relative L2 error of the vertex velocities on ``2R < r < 5R`` against the exact exterior
     flow (the dipole, and with ``beta`` the second mode's stresslet and quadrupole) plus a
@@ -79,30 +88,47 @@ def exterior_l2(method, sol, R: float, beta: float = 0.0) -> float:
     an affine fit); the fitted background takes out its Taylor expansion to second
     order, and what is left is the discretisation error.
     """
-    smesh = method.fluid.smesh
-    x = smesh.p.T
-    r = np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5)
-    sel = (r > 2 * R) & (r < 5 * R)
+    if hasattr(sol, "velocity_at"):  # a mesh-free method: a polar grid of the ring
+        r, a = np.meshgrid(np.linspace(2 * R, 5 * R, 41)[1:-1], np.linspace(0, 2 * np.pi, 96, endpoint=False))
+        x = np.c_[0.5 + (r * np.cos(a)).ravel(), 0.5 + (r * np.sin(a)).ravel()]
+        u = sol.velocity_at(x)
+        sel = np.ones(len(x), dtype=bool)
+    else:
+        smesh = method.fluid.smesh
+        x = smesh.p.T
+        r = np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5)
+        sel = (r > 2 * R) & (r < 5 * R)
+        u = sol.u[smesh.node_map[sel]]
     ue = exact_exterior(x[sel], np.array([0.5, 0.5]), 0.0, 1.0, R, beta)
-    d = sol.u[smesh.node_map[sel]] - ue
+    d = u - ue
     X, Y = x[sel, 0] - 0.5, x[sel, 1] - 0.5
     A = np.column_stack([np.ones_like(X), X, Y, X * X, X * Y, Y * Y])
     d -= A @ np.linalg.lstsq(A, d, rcond=None)[0]
     return float(np.sqrt((d**2).sum() / (ue**2).sum()))
 
 
-def settings(methods, grids, eps_list):
-    """(method, grid, eps) of a space study: eps only varies for the penalty method."""
+def settings(methods, grids, eps_list, tols=()):
+    """(method, grid, eps, tol) of a space study: eps only varies for the penalty method; the
+    multipole method has no grid, its setting is the series tolerance ``tol``."""
     for m in methods:
+        if m in MESH_FREE:
+            for t in tols:
+                yield m, None, None, t
+            continue
         for e in (eps_list if m == "penalty" else [None]):
             for g in grids:
-                yield m, g, e
+                yield m, g, e, None
 
 
-def space_point(case: str, method: str, grid: int, eps: float | None, R: float, element: str = "auto") -> dict:
-    """One setting: value, time per solve (after the first), setup time, size."""
+def space_point(case: str, method: str, grid: int | None, eps: float | None, R: float, element: str = "auto",
+                tol: float | None = None) -> dict:
+    """One setting: value, time per solve (after the first), setup time, size (unknowns of the
+    mesh, or the terms per series of the multipole method)."""
     cs = CASES[case]
-    c = Common(grid=grid, radius=R, method=method, element=element, eps=eps if eps is not None else 1e-3)
+    if method in MESH_FREE:
+        c = Common(radius=R, method=method, tol=tol)
+    else:
+        c = Common(grid=grid, radius=R, method=method, element=element, eps=eps if eps is not None else 1e-3)
     t0 = time.perf_counter()
     m = build_method(cs.box, c)
     setup = time.perf_counter() - t0
@@ -110,9 +136,11 @@ def space_point(case: str, method: str, grid: int, eps: float | None, R: float, 
     m.solve(P)
     t0 = time.perf_counter()
     s = m.solve(P)
-    row = {"case": case, "method": method, "element": m.fluid.element, "grid": grid,
-           "eps": eps if eps is not None else "", "R_over_dx": R * grid, "value": cs.value(s),
-           "time_per_step_s": time.perf_counter() - t0, "setup_s": setup, "n_dof": m.fluid.n_dof,
+    fluid = getattr(m, "fluid", None)
+    row = {"case": case, "method": method, "element": fluid.element if fluid else "",
+           "grid": grid if fluid else "", "eps": eps if eps is not None else "", "tol": tol if tol is not None else "",
+           "series_terms": s.p if fluid is None else "", "R_over_dx": R * grid if fluid else "", "value": cs.value(s),
+           "time_per_step_s": time.perf_counter() - t0, "setup_s": setup, "n_dof": fluid.n_dof if fluid else "",
            "residual": float(s.residual)}
     if case == "single":
         row["exterior_L2"] = exterior_l2(m, s, R)
@@ -132,16 +160,28 @@ def richardson(grids, values) -> tuple[float, float]:
     return float(v[-1] + (v[-1] - v[-2]) / (r - 1)), p
 
 
-def add_errors(case: str, rows: list[dict], R: float) -> list[dict]:
-    """Reference, relative error and observed order per (method, eps) series, in place."""
+def series_reference(case: str, R: float) -> tuple[float, str]:
+    """The case's value by the multipole series at ``REFERENCE_TOL``, and its label."""
+    cs = CASES[case]
+    m = build_method(cs.box, Common(radius=R, method="multipole", tol=REFERENCE_TOL))
+    s = m.solve(cs.particles(R))
+    return cs.value(s), f"multipole at {REFERENCE_TOL:g} (p = {s.p})"
+
+
+def add_errors(case: str, rows: list[dict], R: float, reference: tuple[float, str] | None = None) -> list[dict]:
+    """Reference, relative error and observed order (in the grid) per (method, eps) series, in
+    place.  ``reference``: a value and its label that replace the Richardson extrapolation where
+    the case has no exact value."""
     exact = CASES[case].exact(R)
     series: dict = {}
     for r in rows:
         series.setdefault((r["method"], r["eps"]), []).append(r)
     for rs in series.values():
-        rs.sort(key=lambda r: r["grid"])
-    common = None
-    if exact is None and len(series.get(("cutfem", ""), [])) >= 2:
+        rs.sort(key=lambda r: -r["tol"] if r["grid"] == "" else r["grid"])
+    if reference is not None:
+        exact = None  # the series replace a limit value (shear-disk's small-R -1/2) too
+    common = reference
+    if common is None and exact is None and len(series.get(("cutfem", ""), [])) >= 2:
         rs = series[("cutfem", "")]
         ref, p = richardson([r["grid"] for r in rs], [r["value"] for r in rs])
         common = ref, f"Richardson of cutfem (order {p:.2f})"
@@ -159,7 +199,7 @@ def add_errors(case: str, rows: list[dict], R: float) -> list[dict]:
             r["reference"], r["reference_kind"] = ref, kind
             r["rel_error"] = abs(r["value"] - ref) / abs(ref) if ref else np.nan
             r["order"] = ""
-            if i and r["rel_error"] > 0 and rs[i - 1]["rel_error"] > 0:
+            if i and r["grid"] != "" and r["rel_error"] > 0 and rs[i - 1]["rel_error"] > 0:
                 prev = rs[i - 1]
                 r["order"] = float(np.log(prev["rel_error"] / r["rel_error"]) / np.log(r["grid"] / prev["grid"]))
     return rows
@@ -229,7 +269,8 @@ def figure(rows: list[dict], path: Path, title: str, time_study: bool = False) -
             continue
         ax.loglog([r["time_per_step_s"] for r in rs], [r[err] for r in rs], "o-", label=name)
         for r in rs:
-            ax.annotate(f"dt={r['dt']:g}" if time_study else f"{r['grid']}", (r["time_per_step_s"], r[err]),
+            label = f"dt={r['dt']:g}" if time_study else (f"{r['grid']}" if r["grid"] != "" else f"tol {r['tol']:g}")
+            ax.annotate(label, (r["time_per_step_s"], r[err]),
                         fontsize=7, xytext=(3, 3), textcoords="offset points")
     ax.set_xlabel("wall time per step [s]")
     ax.set_ylabel("max error of the final state [box units, rad]" if time_study else "relative error")
@@ -249,6 +290,7 @@ class Study:
     methods: list[str]
     grids: list[int]
     eps: list[float]
+    tols: list[float]
     radius: float
     dts: list[float] | None
     integrators: list[str]
@@ -259,10 +301,11 @@ class Study:
 
 
 def check_study(case: str, methods: str, grids: str, eps: str, radius: float, dts: str | None, integrators: str,
-                t_end: float, out: Path) -> Study:
+                t_end: float, out: Path, tols: str = "1e-2,1e-4,1e-6,1e-8") -> Study:
     """Every option of ``squirm convergence`` checked (``InputError`` naming the first bad one) and
-    the solves it asks for: the space study (methods x grids x eps) or, with ``dts``, the pair
-    trajectory's time study (integrators x dts, and the reference rk2 at ``min(dts) / 4``)."""
+    the solves it asks for: the space study (methods x grids x eps, the multipole method x tols)
+    or, with ``dts``, the pair trajectory's time study (integrators x dts, and the reference rk2
+    at ``min(dts) / 4``)."""
     if case not in CASES:
         raise InputError("--case", f"must be one of {', '.join(CASES)} (got {case!r})")
     ms = [m.strip() for m in methods.split(",") if m.strip()]
@@ -270,6 +313,9 @@ def check_study(case: str, methods: str, grids: str, eps: str, radius: float, dt
         raise InputError("--methods", f"each must be one of {', '.join(METHODS)} (got {methods!r})")
     gs = parse_list(grids, "--grids", int, positive=True)
     es = parse_list(eps, "--eps", positive=True)
+    ts = parse_list(tols, "--tols", positive=True)
+    if any(t >= 1 for t in ts):
+        raise InputError("--tols", f"each must be below 1 (got {tols!r})")
     with warnings.catch_warnings():  # coarse grids are the point of a convergence study
         warnings.simplefilter("ignore")
         for g in gs:
@@ -278,7 +324,8 @@ def check_study(case: str, methods: str, grids: str, eps: str, radius: float, dt
         check_common(Common(grid=100, eps=e), particles=False)  # only eps is checked
     if dts is None:
         output_dir(out)
-        return Study(case, ms, gs, es, radius, None, [], t_end, out, list(settings(ms, gs, es)), f"{case}: solves")
+        return Study(case, ms, gs, es, ts, radius, None, [], t_end, out, list(settings(ms, gs, es, ts)),
+                     f"{case}: solves")
     ds = parse_list(dts, "--dts", positive=True)
     ints = [i.strip() for i in integrators.split(",") if i.strip()]
     if not ints or any(i not in INTEGRATORS for i in ints):
@@ -289,7 +336,7 @@ def check_study(case: str, methods: str, grids: str, eps: str, radius: float, dt
         raise InputError("--t-end", f"must hold at least 2 steps of every --dts (got {t_end:g})")
     output_dir(out)
     jobs = [(i, d) for i in ints for d in ds] + [("rk2", min(ds) / 4)]  # the reference
-    return Study(case, ms, gs, es, radius, ds, ints, t_end, out, jobs, "pair trajectories")
+    return Study(case, ms, gs, es, ts, radius, ds, ints, t_end, out, jobs, "pair trajectories")
 
 
 @dataclass
@@ -314,12 +361,17 @@ def run_study(s: Study, advance=lambda: None) -> StudyResult:
         title = (f"pair trajectory to t = {s.t_end:g}, {s.methods[0]}, grid {s.grids[0]}, R = {s.radius:g} "
                  f"(reference: rk2 at dt = {min(s.dts) / 4:g})")
     else:
-        for m, g, e in s.jobs:
-            rows.append(space_point(s.case, m, g, e, s.radius))
+        for m, g, e, t in s.jobs:
+            rows.append(space_point(s.case, m, g, e, s.radius, tol=t))
             advance()
-        add_errors(s.case, rows, s.radius)
-        cols = ("method", "element", "eps", "grid", "R_over_dx", "value", "reference", "rel_error", "order",
-                "time_per_step_s") + (("exterior_L2",) if s.case == "single" else ())
+        ref = None
+        if any(m in MESH_FREE for m in s.methods) and s.case != "single":
+            ref = series_reference(s.case, s.radius)
+        add_errors(s.case, rows, s.radius, ref)
+        series = any(m in MESH_FREE for m in s.methods)
+        cols = (("method", "element", "eps", "grid") + (("tol", "series_terms") if series else ())
+                + ("R_over_dx", "value", "reference", "rel_error", "order", "time_per_step_s")
+                + (("exterior_L2",) if s.case == "single" else ()))
         title = f"{s.case}: {CASES[s.case].label}, R = {s.radius:g} (reference: {rows[-1]['reference_kind']})"
     csv_path = write_csv(rows, s.out / "convergence.csv")
     fig = figure(rows, s.out / "convergence.png", title, time_study=s.dts is not None)
