@@ -327,3 +327,18 @@ def test_biperiodic_field_is_periodic_and_meets_the_disks():
     on = sol.velocity_at(np.stack([0.75 + r * np.cos(phi), 0.6 + r * np.sin(phi)], 1))
     rigid = sol.v[2] + sol.omega[2] * R * np.stack([-np.sin(phi), np.cos(phi)], 1)
     assert np.abs(on - rigid - slip(phi, 4.0, 0.5, -1.0)).max() < 1e-6
+
+
+def test_the_terms_rule_holds_for_strong_pushers_at_a_small_gap():
+    """At a gap of 0.08 R with beta = -10 the r* rule alone missed 1e-4 by 6x (research/multipole/
+    beta_rule.txt); dividing the tolerance by (1 + |beta|)^1.5 meets it (v and R omega of alpha/2)."""
+    R = 0.05
+    box = Box(1.0, 1.0, (True, False), (-0.5, 0.5))
+    g = 0.08
+    x = np.array([[0.5, 0.5], [0.5 + (2 + g) * R * np.cos(0.6), 0.5 + (2 + g) * R * np.sin(0.6)], [0.3, R * (1 + g)]])
+    P = Particles(x, [0.3, 2.0, 0.0], 1.0, R, beta=-10.0)
+    s = MultipoleMethod(box, tol=1e-4).solve(P)
+    ref = MultipoleMethod(box, tol=1e-4, p=s.p + 10)
+    ref.gmres_tol = 1e-13
+    r = ref.solve(P)
+    assert np.abs(s.v - r.v).max() / 0.5 < 1e-4 and R * np.abs(s.omega - r.omega).max() / 0.5 < 1e-4

@@ -97,6 +97,18 @@ def check_box(box: Box) -> None:
                                      f"({box.Lx:g} x {box.Ly:g}) is not supported")
 
 
+BETA_EXPONENT = 1.5  # the error of the r* rule grows like (1 + |beta|)^1.5 at small gaps (measured)
+
+
+def beta_factor(particles: Particles) -> float:
+    """``(1 + max |beta|)^BETA_EXPONENT``: the factor the tolerance is divided by before the terms
+    per series are chosen.  The second squirming mode adds slip of ``alpha |beta|`` at the
+    surface, and at a gap of 0.08 R the rigid velocities' error at the r* rule's order grew with
+    ``|beta|`` by up to 18 times at ``beta = -10`` (research/multipole/README.md)."""
+    b = np.abs(np.asarray(particles.beta, dtype=float))
+    return (1.0 + (float(b.max()) if b.size else 0.0)) ** BETA_EXPONENT
+
+
 class MultipoleMethod:
     """Laurent multipole series per disk.  ``box=None``: free space with background ``u = shear y e_x``."""
 
@@ -149,7 +161,7 @@ class MultipoleMethod:
             raise InputError("--method", f"multipole: disks overlap or touch (nearest gap {min(pair, wall):.3g} R)")
         if self.p_fixed is not None:
             return self.p_fixed
-        p = modes_for(self.tol, pair, wall, self.margin)
+        p = modes_for(self.tol / beta_factor(particles), pair, wall, self.margin)
         if p > P_MAX:
             raise InputError("--tol", f"a gap of {min(pair, wall):.3g} R needs {p} terms per series at {self.tol:g}; "
                                       f"at most {P_MAX} are allowed")
