@@ -126,7 +126,9 @@ class MultipoleMethod:
         # GMRES to 1e-2 tol: its relative residual is that of the whole coefficient vector, and on
         # the 450-disk sheared state a residual of tol left the worst rotation 18 tol off (of the mean
         # |omega|), 1e-2 tol left 0.2 tol (research/multipole/README.md).  Pair translations are cut
-        # at 1e-3 tol (each order's terms are bounded by (2R/|d|)^s times the coefficients).
+        # at 1e-3 tol (each order's terms are bounded by (2R/|d|)^s times the coefficients), and so
+        # are the walls' Fourier modes (a floor of 1e-12 there changed no disk's error on the
+        # sheared state by more than 7 % of itself, at 1e-2 and 1e-6).
         self.gmres_tol = 0.01 * self.tol
         self.eps = 1e-3 * self.tol
         # warm_start: the last solve's coefficients start the next GMRES when the disks and p are the

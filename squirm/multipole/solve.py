@@ -89,7 +89,7 @@ class System:
         self.H_bi = biperiodic
         J = y_images(L, biperiodic) if biperiodic else 0
         self.pairs = PairTable(self.z, R, p + order_extra, eps, L, biperiodic, J)
-        self.channel = (Channel(L, channel[0], channel[1], R, self.z, p + order_extra, eps=min(eps, 1e-12))
+        self.channel = (Channel(L, channel[0], channel[1], R, self.z, p + order_extra, eps=eps)
                         if channel else None)
         self.t_setup = time.perf_counter() - t0
 
@@ -152,7 +152,8 @@ def solve_disks(z, theta, alpha, beta, R: float, p: int, *, L: float | None = No
                 shear: float = 0.0, tol: float = 1e-12, maxiter: int = 400, x0=None,
                 eps: float = 1e-16, biperiodic: float | None = None) -> DiskSolution:
     """Solve the disks' flow at ``p`` terms per series to GMRES tolerance ``tol`` (relative); pair
-    translations are cut where their terms fall below ``eps`` (``translate.PairTable``).  ``x0``: a
+    translations (``translate.PairTable``) and the walls' Fourier modes (``walls.Channel``) are
+    cut where their terms fall below ``eps``.  ``x0``: a
     first guess, ``System.pack(A, B)`` of an earlier solve with the same disks and ``p``."""
     t0 = time.perf_counter()
     # one table for the iteration and the dropped-mode check: the iteration reads only s <= 2p + 2
