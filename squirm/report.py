@@ -133,7 +133,8 @@ def time_rows(result: RunResult, scene: Scene | None = None) -> list[tuple[str, 
     st = np.array([r["step_time"] for r in result.records])
     cs = np.array([r.get("contact_s", 0.0) for r in result.records])
     later = slice(1, None) if len(st) > 1 else slice(None)  # step 0 carries the one-off symbolic analysis
-    return [("setup (mesh, fluid operator)", f"{result.setup_time:.2f} s"),
+    setup = "setup (mesh, fluid operator)" if result.dx is not None else "setup (no mesh)"
+    return [(setup, f"{result.setup_time:.2f} s"),
             ("time per step (median, after step 0)", f"{np.median(st[later]):.3f} s"),
             ("  of which contacts (median)", f"{np.median(cs[later]):.4f} s"),
             ("steps", f"{result.steps}")] + (

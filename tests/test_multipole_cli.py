@@ -21,6 +21,8 @@ def _run(tmp_path, name, *args):
     (["suspension", "--n", "5", "--solver", "superlu"], "--solver"),
     (["single", "--boundary", "walls"], "--method"),
     (["pair", "--tol", "0"], "--tol"),
+    (["pair", "--tol", "1e-12", "--margin", "0.0005", "--distance", "2.01"], "--tol"),  # a gap p cannot resolve
+    (["pair", "--beta", "12"], "--beta"),  # beyond what the terms rule was measured at
 ])
 def test_options_it_does_not_take_are_one_line_and_exit_2(args, option, capsys):
     assert main(["run", *args, "--method", "multipole", "--steps", "1", "--out", "/tmp/never.h5"]) == 2

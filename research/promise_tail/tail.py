@@ -47,7 +47,8 @@ def case(spec: str, grids: list | None = None) -> list[dict]:
     k = int(k)
     scene = scene_from_file(run)
     # cut-FEM at the grid --grid auto picks, whatever method made the trajectory
-    auto = resolve_grid(replace(scene.common, grid="auto", grid_auto="no", method="cutfem", element="p2"), "rheometer")
+    auto = resolve_grid(replace(scene.common, grid="auto", grid_auto="no", method="cutfem", element="p2",
+                                tol=0.01), "rheometer")  # the campaigns' --tol, whatever made the file
     P = Particles(run.position[k], run.orientation[k], run.alpha, auto.radius, beta=auto.beta)
     t0 = time.perf_counter()
     ref = MultipoleMethod(scene.box, tol=1e-8).solve(P)
