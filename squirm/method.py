@@ -51,6 +51,11 @@ class Method(Protocol):
 
     def solve(self, particles: Particles) -> Solution: ...
 
+    def check(self, particles: Particles) -> None:
+        """Raise ``InputError`` if ``particles`` is a configuration the method cannot solve to its
+        promise (called on the initial configuration, before a run writes anything)."""
+        ...
+
     def parameters(self) -> dict:
         """What the run records of the discretisation (``/parameters``)."""
         ...

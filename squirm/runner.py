@@ -102,6 +102,7 @@ def run_scene(scene: Scene, out: Path, quiet: bool = False, console: Console | N
     keep_freed_memory()
     t0 = time.perf_counter()
     method = build_method(scene.box, c)
+    method.check(scene.particles)  # before the file is written
     setup = time.perf_counter() - t0
     params = {**scene.parameters(), **method.parameters(), "n_particles": len(scene.particles)}
     contacts = None

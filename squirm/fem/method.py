@@ -44,6 +44,9 @@ class FEMMethod:
         """Nothing beyond the common observables: the mesh is the same at every step."""
         return {}
 
+    def check(self, particles) -> None:
+        """Nothing: the grid's resolution was checked when the scene was (``--grid auto``)."""
+
     def finish(self, solution):
         """``solution`` with what every method reports beside the disks' motion: ``eta_app`` in a
         sheared box (``fem.walls.with_wall_stress``)."""

@@ -169,6 +169,11 @@ class MultipoleMethod:
                                       f"at most {P_MAX} are allowed")
         return p
 
+    def check(self, particles: Particles) -> None:
+        """A configuration whose nearest gap needs more than ``P_MAX`` terms at ``tol`` (or whose
+        disks touch) is refused (``InputError``, from ``modes``)."""
+        self.modes(particles)
+
     def solve(self, particles: Particles) -> MultipoleSolution:
         t0 = time.perf_counter()
         P = particles
