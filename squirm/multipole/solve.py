@@ -29,7 +29,7 @@ from scipy.sparse.linalg import LinearOperator, gmres
 
 from .biperiodic import closing_shear, mean_velocity, y_images
 from .series import modes_of_taylor, one_body, shear_taylor, slip_modes
-from .translate import PairTable, _translate
+from .translate import all_pairs
 from .walls import Channel
 
 EXTRA_ORDERS = 16  # orders past p used for the dropped-mode residual
@@ -88,7 +88,7 @@ class System:
         t0 = time.perf_counter()
         self.H_bi = biperiodic
         J = y_images(L, biperiodic) if biperiodic else 0
-        self.pairs = PairTable(self.z, R, p + order_extra, eps, L, biperiodic, J)
+        self.pairs = all_pairs(self.z, R, p + order_extra, eps, L, biperiodic, J)
         self.channel = (Channel(L, channel[0], channel[1], R, self.z, p + order_extra, eps=min(eps, 1e-12))
                         if channel else None)
         self.t_setup = time.perf_counter() - t0
@@ -113,16 +113,9 @@ class System:
         p, n, pr = self.p, self.n, self.pairs
         mf = p + 3 if mf is None else mf
         mh = p + 1 if mh is None else mh
-        nn = np.arange(p + 3)
-        Af = np.zeros((n, p + 3), dtype=complex)
-        Af[:, : p + 1] = A
-        hbase = B - nn * Af if pr.periodic else B.copy()
-        hshift = np.zeros_like(B)
-        hshift[:, 2: p + 2] = -np.arange(1, p + 1) * A[:, 1:]
         al = np.zeros((n, mf), dtype=complex)
         ga = np.zeros((n, mh), dtype=complex)
-        _translate(pr.targets, pr.sources, pr.coef, pr.smax, pr.offsets, pr.S, pr.C, A, hbase, hshift,
-                   mf, mh, al, ga)
+        pr.accumulate(A, B, mf, mh, al, ga)
         if pr.periodic:
             ga -= np.arange(mh) * al[:, :mh]
         if self.channel is not None:

@@ -71,6 +71,14 @@ def _lattice_sums(w, smax, L, R, Z, C, exclude_centre, out):
         sg = 1.0 if w.imag > 0 else -1.0
         kappa = 2.0 * np.pi / L
         M = int(math.ceil(41.5 / (kappa * max(abs(w.imag) - R, 0.25 * L)))) + 1
+        # the terms of order s are (kappa m R)^(s-1)/(s-1)! e^{-kappa m |Im w|}, largest at
+        # m* = (s-1)/(kappa |Im w|): for high orders (a cell's pseudo-disk, squirm.multipole.tree) the
+        # sum runs on until they are e^-39 of that largest one
+        y = abs(w.imag)
+        ms = max(1.0, (smax - 1) / (kappa * y))
+        top = (smax - 1) * math.log(ms) - kappa * y * ms
+        while (smax - 1) * math.log(M) - kappa * y * M > top - 39.0:
+            M += 1 + M // 8
         out[1] = -sg * 1j * np.pi / L * R
         for m in range(1, M + 1):
             e = np.exp(sg * 1j * kappa * m * w)
@@ -132,55 +140,98 @@ def lattice_sums(w, smax: int, L: float, R: float, exclude_centre: bool = False)
     return out[:, : smax + 1] if np.ndim(w) else out[0, : smax + 1]
 
 
-class PairTable:
-    """Every directed interaction ``source k -> target j`` with its sums ``S_s``, ``s = 1..smax``.
+def source_series(A: np.ndarray, B: np.ndarray, periodic: bool):
+    """The two Laurent series a source sends (``squirm.multipole.series``), for ``_translate``:
+    ``fA`` its ``f`` coefficients, and the second series ``hbase + coef hshift`` with ``hbase = B``
+    (free space) or ``B - n A`` (a periodic row) and ``hshift_n = -(n-1) A_{n-1}`` (the coefficient
+    ``coef`` of a pair is ``PairTable.coef``).  ``A`` (n, >= 2) and ``B`` (n, >= 3), column 0 unused;
+    the disks' series and the cells' pseudo-disks (``squirm.multipole.tree``) alike."""
+    W = max(A.shape[1], B.shape[1])
+    Af = np.zeros((A.shape[0], W), dtype=complex)
+    Af[:, : A.shape[1]] = A
+    Bf = np.zeros((A.shape[0], W), dtype=complex)
+    Bf[:, : B.shape[1]] = B
+    hbase = Bf - np.arange(W) * Af if periodic else Bf
+    hshift = np.zeros_like(Bf)
+    hshift[:, 2:] = -np.arange(1, W - 1) * Af[:, 1: W - 1]
+    return np.ascontiguousarray(A), hbase, hshift
 
-    ``smax`` of a pair is the order past which ``(2 R/|d|)^s`` falls below ``eps`` (at least 2,
-    so the non-decaying ``P_1`` of a periodic row is never dropped), at most ``2p + 2``.
-    ``y_images = J`` (x-periodic only) adds the rows shifted by ``i j H``, ``|j| <= J``.
+
+class PairTable:
+    """Directed interactions ``source i -> target j`` with their sums ``S_s``, ``s = 1..smax``.
+
+    Interaction ``i`` sends the series of source ``sources[i]`` from ``d[i] = z_target - z_source``
+    (a periodic row: any image of it; ``own[i]``: a disk's own row, without its centre).  Its
+    ``smax`` is the order past which ``(reach_i/|d_i|)^s`` falls below ``eps`` (``|d_i|`` the
+    minimum-image distance), at least 2, so the non-decaying ``P_1`` of a periodic row is never
+    dropped, and at most ``full``.  ``reach`` is the source's radius plus the target's, ``2R``
+    for a pair of disks (the default): the terms of order ``s`` are bounded by ``(reach/|d|)^s``
+    times the source's coefficients.
     """
 
-    def __init__(self, z: np.ndarray, R: float, p: int, eps: float, L: float | None, H: float | None = None,
-                 y_images: int = 0):
-        n = len(z)
+    def __init__(self, targets, sources, d, own, R: float, full: int, eps: float, L: float | None, reach=None):
         self.periodic = L is not None
-        tj, sk = np.nonzero(np.ones((n, n), dtype=bool) if self.periodic else ~np.eye(n, dtype=bool))
-        shifts = np.arange(-y_images, y_images + 1)
-        d = (z[tj] - z[sk])[None, :] - 1j * (H or 0.0) * shifts[:, None]
-        own = np.broadcast_to((tj == sk)[None, :] & (shifts == 0)[:, None], d.shape)
-        keep = np.ones(d.shape, dtype=bool)
-        if y_images > 1:
-            # a row's modes m >= 1 are below (2 pi R/L) e^{-kappa m (|Im d| - R)}: the rows |j| >= 2 that
-            # send less than eps (both j and -j, so their constant modes still cancel) are left out
-            kappa = 2 * np.pi / L
-            far = np.abs(d.imag) - R
-            bound = 4 * np.pi * R / L * np.exp(-kappa * np.minimum(far, far[::-1]))
-            keep = (np.abs(shifts) <= 1)[:, None] | (bound >= eps)
-        tj, sk = np.tile(tj, len(shifts))[keep.ravel()], np.tile(sk, len(shifts))[keep.ravel()]
-        d, own = d[keep], own[keep]
+        d = np.asarray(d, dtype=complex)
+        own = np.asarray(own, dtype=bool)
         if self.periodic:
             dmin = d - L * np.round(d.real / L)
             dist = np.abs(dmin)
             dist[own] = L
         else:
             dmin, dist = d, np.abs(d)
-        full = 2 * p + 2
-        rho2 = np.minimum(2.0 * R / dist, 0.999999)
+        reach = 2.0 * R if reach is None else np.asarray(reach, dtype=float)
+        rho2 = np.minimum(reach / np.maximum(dist, 1e-300), 0.999999)
         sm = np.ceil(np.log(eps) / np.log(rho2)).astype(np.int64)
         sm = np.clip(sm, 2, full)
-        self.targets, self.sources, self.d, self.smax = tj.astype(np.int64), sk.astype(np.int64), dmin, sm
+        self.targets = np.asarray(targets, dtype=np.int64)
+        self.sources = np.asarray(sources, dtype=np.int64)
+        self.d, self.smax = dmin, sm
         # the coefficient of the shifted f' series in the second series (squirm.multipole.series):
         # conj(d)/R in free space; (conj(d) - d)/R = -2i Im(d)/R for a periodic row
         self.coef = (np.conj(dmin) - dmin) / R if self.periodic else np.conj(dmin) / R
         self.offsets = np.concatenate([[0], np.cumsum(sm)[:-1]]).astype(np.int64)
         self.S = np.zeros(int(sm.sum()), dtype=complex)
-        self.p = p
         Lv = float(L) if self.periodic else 1.0
         Cbig = binomials(max(full, 2) + Q_TAIL + 1)
         Z = tail_zetas(full, Lv) if self.periodic else np.zeros(full + Q_TAIL + 1)
         _pair_sums(np.ascontiguousarray(own), self.d.astype(complex), self.smax, self.periodic, Lv, float(R),
                    Z, Cbig, self.offsets, self.S)
         self.C = binomials(full + 1)
+
+    @property
+    def nbytes(self) -> int:
+        """The table's memory."""
+        return sum(a.nbytes for a in (self.targets, self.sources, self.d, self.smax, self.coef, self.offsets, self.S))
+
+    def accumulate(self, A: np.ndarray, B: np.ndarray, mf: int, mh: int, alpha: np.ndarray, gamma: np.ndarray):
+        """Add every interaction's Taylor coefficients (``_translate``) of the sources' series
+        ``A``, ``B`` to ``alpha`` (n_targets, mf) and ``gamma`` (n_targets, mh)."""
+        fA, hbase, hshift = source_series(A, B, self.periodic)
+        _translate(self.targets, self.sources, self.coef, self.smax, self.offsets, self.S, self.C, fA, hbase, hshift,
+                   mf, mh, alpha, gamma)
+
+
+def all_pairs(z: np.ndarray, R: float, p: int, eps: float, L: float | None, H: float | None = None,
+              y_images: int = 0) -> PairTable:
+    """Every pair of disks (``z``, radius ``R``, ``p`` terms): in free space each ordered pair
+    ``j != k``; x-periodic (period ``L``), every ``(j, k)`` including a disk's own row, and with
+    ``y_images = J`` the rows shifted by ``i j H``, ``|j| <= J``.  Orders up to ``2p + 2``."""
+    n = len(z)
+    periodic = L is not None
+    tj, sk = np.nonzero(np.ones((n, n), dtype=bool) if periodic else ~np.eye(n, dtype=bool))
+    shifts = np.arange(-y_images, y_images + 1)
+    d = (z[tj] - z[sk])[None, :] - 1j * (H or 0.0) * shifts[:, None]
+    own = np.broadcast_to((tj == sk)[None, :] & (shifts == 0)[:, None], d.shape)
+    keep = np.ones(d.shape, dtype=bool)
+    if y_images > 1:
+        # a row's modes m >= 1 are below (2 pi R/L) e^{-kappa m (|Im d| - R)}: the rows |j| >= 2 that
+        # send less than eps (both j and -j, so their constant modes still cancel) are left out
+        kappa = 2 * np.pi / L
+        far = np.abs(d.imag) - R
+        bound = 4 * np.pi * R / L * np.exp(-kappa * np.minimum(far, far[::-1]))
+        keep = (np.abs(shifts) <= 1)[:, None] | (bound >= eps)
+    tj, sk = np.tile(tj, len(shifts))[keep.ravel()], np.tile(sk, len(shifts))[keep.ravel()]
+    return PairTable(tj, sk, d[keep], own[keep], R, 2 * p + 2, eps, L)
 
 
 @numba.njit(cache=True)
