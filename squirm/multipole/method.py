@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..geometry import Box, Particles
 from .biperiodic import closing_shear, mean_velocity, y_images
 from .series import evaluate
-from .solve import System, modes_for, solve_disks
+from .solve import FAR_FIELDS, System, modes_for, solve_disks
 from .walls import Channel
 
 P_MAX = 96  # beyond this many terms per series a gap is refused rather than solved slowly
@@ -103,14 +103,17 @@ class MultipoleMethod:
     name = "multipole"
 
     def __init__(self, box: Box | None, tol: float = 1e-6, p: int | None = None, shear: float = 0.0,
-                 margin: int = 6, warm_start: bool = False):
+                 margin: int = 6, warm_start: bool = False, far_field: str = "auto"):
         if box is not None:
             check_box(box)
         if not tol > 0:
             raise InputError("--tol", f"must be positive, got {tol}")
         if p is not None and not 1 <= p <= P_MAX:
             raise InputError("--modes", f"must be in 1 .. {P_MAX}, got {p}")
+        if far_field not in FAR_FIELDS:
+            raise InputError("far_field", f"must be one of {', '.join(FAR_FIELDS)}, got {far_field!r}")
         self.box, self.tol, self.p_fixed, self.shear, self.margin = box, float(tol), p, float(shear), margin
+        self.far_field = far_field  # every pair, or the tree's cells (squirm.multipole.solve.uses_tree)
         # GMRES to 1e-2 tol: its relative residual is that of the whole coefficient vector, and on
         # the 450-disk sheared state a residual of tol left the worst rotation 18 tol off (of the mean
         # |omega|), 1e-2 tol left 0.2 tol (research/multipole/README.md).  Pair translations are cut
@@ -164,17 +167,17 @@ class MultipoleMethod:
         x0 = self._last[2] if self.warm_start and self._last and self._last[:2] == (len(P), p) else None
         if self.box is None:
             s = solve_disks(z, P.theta, P.alpha, P.beta, P.R, p, shear=self.shear, tol=self.gmres_tol, eps=self.eps,
-                            x0=x0)
+                            x0=x0, far_field=self.far_field)
             eta = None
         elif self.box.periodic[1]:
             b = self.box
             s = solve_disks(z, P.theta, P.alpha, P.beta, P.R, p, L=b.Lx, biperiodic=b.Ly, tol=self.gmres_tol,
-                            eps=self.eps, x0=x0)
+                            eps=self.eps, x0=x0, far_field=self.far_field)
             eta = None
         else:
             b = self.box
             s = solve_disks(z, P.theta, P.alpha, P.beta, P.R, p, L=b.Lx, channel=(b.Ly, b.wall_speed),
-                            tol=self.gmres_tol, eps=self.eps, x0=x0)
+                            tol=self.gmres_tol, eps=self.eps, x0=x0, far_field=self.far_field)
             gamma = (b.wall_speed[1] - b.wall_speed[0]) / b.Ly
             eta = float(s.G / gamma) if gamma != 0 else None
         self._last = (len(P), p, System.pack(s.A, s.B))

@@ -30,16 +30,28 @@ from scipy.sparse.linalg import LinearOperator, gmres
 from .biperiodic import closing_shear, mean_velocity, y_images
 from .series import modes_of_taylor, one_body, shear_taylor, slip_modes
 from .translate import all_pairs
+from .tree import Tree
 from .walls import Channel
 
 EXTRA_ORDERS = 16  # orders past p used for the dropped-mode residual
+TREE_MIN_N = 1000  # far_field="auto" uses the tree from this many disks (research/multipole/tree)
+FAR_FIELDS = ("auto", "direct", "tree")
+
+
+def uses_tree(far_field: str, n: int) -> bool:
+    """Whether ``far_field`` (``"direct"``: every pair; ``"tree"``: ``squirm.multipole.tree``;
+    ``"auto"``: the tree from ``TREE_MIN_N`` disks) means the tree for ``n`` disks."""
+    if far_field not in FAR_FIELDS:
+        raise ValueError(f"far_field must be one of {FAR_FIELDS}, got {far_field!r}")
+    return far_field == "tree" or (far_field == "auto" and n >= TREE_MIN_N)
 
 
 @dataclass
 class DiskSolution:
     """Rigid velocities ``V`` (n,) complex and ``Omega`` (n,), the coefficients ``A``, ``B``, the
     stresslet coefficients ``a1 = R A_1``, the per-disk dropped-mode residual ``bc_residual``, the
-    GMRES relative residual and iteration count, and ``G`` the channel's mean wall shear (or None)."""
+    GMRES relative residual and iteration count, ``G`` the channel's mean wall shear (or None), and
+    the far field used (``far_field``)."""
 
     V: np.ndarray
     Omega: np.ndarray
@@ -53,6 +65,7 @@ class DiskSolution:
     breathing: float
     G: float | None = None
     timings: dict = field(default_factory=dict)
+    far_field: str = "direct"  # what the solve used: "direct" (every pair) or "tree"
 
 
 def gap_factor(gap: float, wall: bool = False) -> float:
@@ -76,11 +89,13 @@ class System:
 
     ``L`` the x-period (None: free space); ``channel = (H, (S_b, S_t))`` adds the walls ``y = 0, H``
     (with ``L``); ``biperiodic = H`` makes the box ``L x H`` periodic in y too
-    (``squirm.multipole.biperiodic``); ``shear`` a background ``u = shear * y e_x`` (free space only)."""
+    (``squirm.multipole.biperiodic``); ``shear`` a background ``u = shear * y e_x`` (free space only);
+    ``far_field`` how the disks reach each other: every pair directly (``translate.all_pairs``) or
+    through the cells of a tree (``squirm.multipole.tree``), ``uses_tree``."""
 
     def __init__(self, z, theta, alpha, beta, R: float, p: int, L: float | None = None,
                  channel: tuple | None = None, shear: float = 0.0, eps: float = 1e-16, order_extra: int = 0,
-                 biperiodic: float | None = None):
+                 biperiodic: float | None = None, far_field: str = "auto"):
         self.z = np.asarray(z, dtype=complex).ravel()
         self.n = len(self.z)
         self.R, self.p, self.L, self.shear = float(R), int(p), L, float(shear)
@@ -88,7 +103,9 @@ class System:
         t0 = time.perf_counter()
         self.H_bi = biperiodic
         J = y_images(L, biperiodic) if biperiodic else 0
-        self.pairs = all_pairs(self.z, R, p + order_extra, eps, L, biperiodic, J)
+        self.tree = uses_tree(far_field, self.n)
+        table = Tree if self.tree else all_pairs
+        self.pairs = table(self.z, R, p + order_extra, eps, L, biperiodic, J)
         self.channel = (Channel(L, channel[0], channel[1], R, self.z, p + order_extra, eps=min(eps, 1e-12))
                         if channel else None)
         self.t_setup = time.perf_counter() - t0
@@ -143,14 +160,15 @@ class System:
 
 def solve_disks(z, theta, alpha, beta, R: float, p: int, *, L: float | None = None, channel: tuple | None = None,
                 shear: float = 0.0, tol: float = 1e-12, maxiter: int = 400, x0=None,
-                eps: float = 1e-16, biperiodic: float | None = None) -> DiskSolution:
+                eps: float = 1e-16, biperiodic: float | None = None, far_field: str = "auto") -> DiskSolution:
     """Solve the disks' flow at ``p`` terms per series to GMRES tolerance ``tol`` (relative); pair
     translations are cut where their terms fall below ``eps`` (``translate.PairTable``).  ``x0``: a
-    first guess, ``System.pack(A, B)`` of an earlier solve with the same disks and ``p``."""
+    first guess, ``System.pack(A, B)`` of an earlier solve with the same disks and ``p``;
+    ``far_field`` as ``System``'s."""
     t0 = time.perf_counter()
     # one table for the iteration and the dropped-mode check: the iteration reads only s <= 2p + 2
     sysm = System(z, theta, alpha, beta, R, p, L=L, channel=channel, shear=shear, eps=eps, order_extra=EXTRA_ORDERS,
-                  biperiodic=biperiodic)
+                  biperiodic=biperiodic, far_field=far_field)
     n = sysm.n
     b = sysm.apply_T(np.zeros(2 * n * (2 * p + 1)), True)
     op = LinearOperator((len(b), len(b)), matvec=lambda x: x - sysm.apply_T(x, False), dtype=float)
@@ -181,4 +199,5 @@ def solve_disks(z, theta, alpha, beta, R: float, p: int, *, L: float | None = No
     t3 = time.perf_counter()
     return DiskSolution(V=V, Omega=Omega, A=A, B=B, a1=R * A[:, 1], bc_residual=dropped, residual=res,
                         iterations=its[0], p=p, breathing=float(np.abs(d[:, p + 1].real).max(initial=0.0)), G=G,
-                        timings={"setup": t1 - t0, "gmres": t2 - t1, "finish": t3 - t2, "total": t3 - t0})
+                        timings={"setup": t1 - t0, "gmres": t2 - t1, "finish": t3 - t2, "total": t3 - t0},
+                        far_field="tree" if sysm.tree else "direct")
