@@ -34,7 +34,9 @@ from .tree import Tree
 from .walls import Channel
 
 EXTRA_ORDERS = 16  # orders past p used for the dropped-mode residual
-TREE_MIN_N = 1000  # far_field="auto" uses the tree from this many disks (research/multipole/tree)
+# far_field="auto" uses the tree from this many disks: on the rheometer's channel at its density
+# it was 1.5-2.2x faster than every pair at 200 disks, 1.1-1.3x at 100 (research/multipole/tree)
+TREE_MIN_N = 200
 FAR_FIELDS = ("auto", "direct", "tree")
 
 
