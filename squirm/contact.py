@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from .geometry import Box, Particles
 
@@ -54,11 +53,7 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
     rows, cols, vals, b, D, keys = [], [], [], [], [], []
     k = 0
     if n > 1:
-        L = box.lengths
-        per = np.array(box.periodic)
-        size = np.where(per, L, 3.0 * L)  # a non-periodic axis never wraps
-        xt = np.where(per, np.mod(x, L), x + L)
-        tree = cKDTree(xt, boxsize=size)
+        tree = box.kdtree(x)  # minimum-image distances
         pairs = tree.query_pairs(2 * R + reach, output_type="ndarray")
         if len(pairs):
             i, j = pairs[:, 0], pairs[:, 1]

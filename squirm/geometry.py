@@ -41,6 +41,16 @@ class Box:
         image = np.where(per, np.floor(x / L), 0.0)
         return x - image * L, image.astype(np.int64)
 
+    def kdtree(self, x: np.ndarray):
+        """A ``scipy.spatial.cKDTree`` of the positions ``x`` (n, 2) whose distances are the minimum-image
+        ones: periodic axes toroidal, a non-periodic axis shifted into a period of three box lengths,
+        so it never wraps.  Its ``data`` are the shifted positions."""
+        from scipy.spatial import cKDTree
+
+        L = self.lengths
+        per = np.array(self.periodic)
+        return cKDTree(np.where(per, np.mod(x, L), x + L), boxsize=np.where(per, L, 3.0 * L))
+
     def minimum_image(self, d: np.ndarray) -> np.ndarray:
         """Separation vectors ``d`` reduced to the minimum image."""
         L = self.lengths

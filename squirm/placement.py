@@ -139,13 +139,9 @@ def place(box: Box, n: int, R: float, h: float, rng: np.random.Generator) -> np.
 
 def _min_gap(box: Box, x: np.ndarray, R: float) -> float:
     """Smallest pair (minimum image) or wall gap of disks of radius ``R`` at ``x``."""
-    from scipy.spatial import cKDTree
-
     wg = box.wall_gaps(x, R)
     g = float(wg.min()) if wg.size else np.inf
-    L = box.lengths
-    per = np.array(box.periodic)
-    tree = cKDTree(np.where(per, np.mod(x, L), x + L), boxsize=np.where(per, L, 3.0 * L))
+    tree = box.kdtree(x)
     pairs = tree.query_pairs(4 * R, output_type="ndarray")
     if len(pairs):
         d = box.minimum_image(x[pairs[:, 1]] - x[pairs[:, 0]])

@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..geometry import Box, Particles
@@ -132,12 +133,10 @@ class MultipoleMethod:
         """Nearest pair gap and nearest wall gap, in units of R."""
         z, R = P.x, P.R
         pair = math.inf
-        if len(z) > 1:
-            i, j = np.triu_indices(len(z), 1)
-            d = z[j] - z[i]
-            if self.box is not None:
-                d = self.box.minimum_image(d)
-            pair = float(np.sqrt((d**2).sum(-1)).min() / R - 2)
+        if len(z) > 1:  # the nearest neighbours (minimum image) by a k-d tree: O(N log N)
+            tree = cKDTree(z) if self.box is None else self.box.kdtree(z)
+            dist, _ = tree.query(tree.data, k=2)
+            pair = float(dist[:, 1].min() / R - 2)
         if self.box is not None and len(z):  # a disk's own periodic images
             pair = min(pair, min(L for L, per in zip(self.box.lengths, self.box.periodic) if per) / R - 2)
         wall = math.inf
