@@ -12,7 +12,9 @@ with the paper's margin (seed 0), random orientations, alpha = 1, beta = 0.  For
 per series ``p``, GMRES iterations, the solve time (numba's caches loaded first on a small
 problem) and its parts, the peak RSS, eta_app; a tree row also gives its error against the
 direct row of the same N and tol (the worst velocity and rotation over the mean ones, eta_app)
-and ``direct_over_tree``, the ratio of the solve times.
+and ``direct_over_tree``, the ratio of the solve times.  With ``--reference TOL`` a tree row at
+that tolerance comes first for each N, and every row gives the same errors against it
+(``*_ref``): which of the two is off.
 
     OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python benchmarks/multipole_scaling.py [--n 450,1000,2000,4000]
 """
@@ -70,6 +72,7 @@ def main():
     ap.add_argument("--n", default="450,1000,2000,4000")
     ap.add_argument("--tol", default="1e-2,1e-6")
     ap.add_argument("--direct-max", type=int, default=4000)
+    ap.add_argument("--reference", help="a tolerance: one tree row at it per N, the others' errors against it")
     ap.add_argument("--row", nargs=3, help=argparse_suppress())
     a = ap.parse_args()
     if a.row:
@@ -79,22 +82,35 @@ def main():
     print(json.dumps({"benchmark": "multipole_scaling", **header(), "threads": 1, "load_start": os.getloadavg(),
                       "configuration": "channel s x s, s = sqrt(N/450), walls -+s/2, R = 0.015, fraction 0.318, "
                                        "squirm.placement.place seed 0"}), flush=True)
+    def run(n, tol, ff):
+        r = subprocess.run([sys.executable, __file__, "--row", str(n), tol, ff], env=env, capture_output=True,
+                           text=True, check=True)
+        out = json.loads(r.stdout.strip().splitlines()[-1])
+        return out, np.array(out.pop("v")), np.array(out.pop("omega"))
+
+    def errors(out, v, w, against, suffix):
+        d, vd, wd = against
+        out["worst_dv_rel" + suffix] = float(np.abs(v - vd).max() / np.abs(vd).mean())
+        out["worst_domega_rel" + suffix] = float(np.abs(w - wd).max() / np.abs(wd).mean())
+        out["eta_app_error" + suffix] = out["eta_app"] - d["eta_app"]
+
     for n in map(int, a.n.split(",")):
+        ref = None
+        if a.reference:
+            ref = run(n, a.reference, "tree")
+            ref[0].update(row="reference", load=os.getloadavg())
+            print(json.dumps(ref[0]), flush=True)
         for tol in a.tol.split(","):
             direct = None
             for ff in (("direct", "tree") if n <= a.direct_max else ("tree",)):
-                r = subprocess.run([sys.executable, __file__, "--row", str(n), tol, ff], env=env, capture_output=True,
-                                   text=True, check=True)
-                out = json.loads(r.stdout.strip().splitlines()[-1])
-                v, w = np.array(out.pop("v")), np.array(out.pop("omega"))
+                out, v, w = run(n, tol, ff)
                 if ff == "direct":
                     direct = (out, v, w)
                 elif direct is not None:
-                    d, vd, wd = direct
-                    out["worst_dv_rel"] = float(np.abs(v - vd).max() / np.abs(vd).mean())
-                    out["worst_domega_rel"] = float(np.abs(w - wd).max() / np.abs(wd).mean())
-                    out["eta_app_error"] = out["eta_app"] - d["eta_app"]
-                    out["direct_over_tree"] = d["solve_s"] / out["solve_s"]
+                    errors(out, v, w, direct, "")
+                    out["direct_over_tree"] = direct[0]["solve_s"] / out["solve_s"]
+                if ref is not None:
+                    errors(out, v, w, ref, "_ref")
                 out["load"] = os.getloadavg()
                 print(json.dumps(out), flush=True)
     print(json.dumps({"load_end": os.getloadavg()}), flush=True)
