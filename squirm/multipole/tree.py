@@ -19,8 +19,9 @@ Phys. 73, 325)::
 
     (R/(u - delta))^n = sum_{q>=0} C(n+q-1, q) (delta/R)^q (R/u)^(n+q)        (|u| > |delta|),
 
-so ``M_m = sum_{n<=m} C(m-1, m-n) (delta/R)^(m-n) c_n``: exact in its first ``P`` orders, and
-again exact from children to parents.  A pseudo-disk's x-periodic row is the image sum of its
+so ``M_m = sum_{n<=m} C(m-1, m-n) (delta/R)^(m-n) c_n``.  The first ``P`` orders of a cell are
+exact (order m takes only orders n <= m), from disks to leaves and again from children to
+parents.  A pseudo-disk's x-periodic row is the image sum of its
 free-space field, so the periodic pair formula (``squirm.multipole.translate``) applies to it
 unchanged, and ``translate._translate`` sends it to a target disk like any source.
 
@@ -31,12 +32,13 @@ row ``i m H`` of the biperiodic box a separate source) when::
     (rho_c + R) / dist < theta,         and, x-periodic, (rho_c + R) / (L - |Re d|) < theta,
 
 the second condition for the next x-image.  Else the cell is opened; an opened leaf's disks are
-direct pairs (``translate.PairTable``).  The terms of order ``s`` a cell sends are bounded by
-``((rho_c + R)/dist)^s`` times its disks' coefficients (each term of the M2M and of the
-translation is), so each interaction keeps the orders with ``((rho_c + R)/dist)^s >= eps``, at
-most ``P = ceil(ln eps / ln theta)`` (``cell_order``): every dropped term is below ``eps`` times
-the coefficient scale, as for the direct pairs.  With ``theta = 0`` every cell is opened and the sums are the
-direct ones.  Memory and set-up are O(N log N), an interaction list per target.
+direct pairs (``translate.PairTable``).  The terms of order ``s`` a cell sends fall like
+``((rho_c + R)/dist)^s`` times its disks' coefficients (the M2M's binomial sums are
+``(1 - |delta|/|u|)^(-n)``, the translation's the same with the target's radius), so each
+interaction keeps the orders with ``((rho_c + R)/dist)^s >= eps``, at most
+``P = ceil(ln eps / ln theta)`` (``cell_order``): what is dropped is of order ``eps`` times the
+coefficient scale, as for the direct pairs.  With ``theta = 0`` every cell is opened and the sums
+are the direct ones.  Memory and set-up are O(N log N), an interaction list per target.
 """
 
 from __future__ import annotations
