@@ -35,7 +35,8 @@ from .walls import Channel
 
 EXTRA_ORDERS = 16  # orders past p used for the dropped-mode residual
 # far_field="auto" uses the tree from this many disks: on the rheometer's channel at its density
-# it was 1.5-2.2x faster than every pair at 200 disks, 1.1-1.3x at 100 (research/multipole/tree)
+# it was 1.3-1.5x faster than every pair at 200 disks, 1.2-2.5x at 100, 0.8x at 60
+# (research/multipole/tree)
 TREE_MIN_N = 200
 FAR_FIELDS = ("auto", "direct", "tree")
 
