@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse.linalg import LinearOperator, gmres
+from threadpoolctl import threadpool_limits
 
 from .biperiodic import closing_shear, mean_velocity, y_images
 from .series import modes_of_taylor, one_body, shear_taylor, slip_modes
@@ -184,8 +185,11 @@ def solve_disks(z, theta, alpha, beta, R: float, p: int, *, L: float | None = No
     if np.linalg.norm(b) == 0:
         x = np.zeros_like(b)
     else:
-        x, info = gmres(op, b, x0=x0, rtol=tol, atol=0.0, restart=min(len(b), 300), maxiter=maxiter,
-                        callback=count, callback_type="pr_norm")
+        # GMRES's vector operations are too small for threaded BLAS: two threads made a solve 2.5x
+        # slower on a loaded machine (research/multipole/speed)
+        with threadpool_limits(1, user_api="blas"):
+            x, info = gmres(op, b, x0=x0, rtol=tol, atol=0.0, restart=min(len(b), 300), maxiter=maxiter,
+                            callback=count, callback_type="pr_norm")
     t2 = time.perf_counter()
     res = float(np.linalg.norm(b - op.matvec(x)) / max(np.linalg.norm(b), 1e-300))
     A, B = sysm.unpack(x)
