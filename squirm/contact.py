@@ -38,20 +38,33 @@ SOLVERS = ("newton", "osqp", "uzawa")
 
 @dataclass
 class Gaps:
-    """Linearised constraints ``G V >= b``; ``keys`` name each gap for warm starts."""
+    """Linearised constraints ``G V >= b``: first the pairs ``pairs[k] = (i, j)``, then the wall
+    gaps ``walls[k] = (axis, side, i)``; ``keys`` name each gap for warm starts."""
 
     G: sp.csr_matrix
     b: np.ndarray
     D: np.ndarray
-    keys: list
+    pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), int))
+    walls: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), int))
+
+    @functools.cached_property
+    def keys(self) -> list:
+        """``("p", i, j)`` per pair and ``("w", axis, side, i)`` per wall gap, in row order."""
+        return ([("p", int(a), int(c)) for a, c in self.pairs]
+                + [("w", int(a), int(s_), int(i)) for a, s_, i in self.walls])
 
 
-def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: float) -> Gaps:
-    """The gaps that can come within ``h`` during the step (with a factor-2 safety)."""
+def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: float,
+              vmax: float | None = None) -> Gaps:
+    """The gaps that can come within ``h`` during the step at speeds up to ``2 vmax``
+    (``vmax`` the largest speed of ``v`` unless given): those with ``D < h + 4 dt vmax``, as a
+    gap changes by at most ``dt (|V_i| + |V_j|)``."""
     n = len(x)
-    vmax = float(np.max(np.linalg.norm(v, axis=1))) if n else 0.0
+    if vmax is None:
+        vmax = float(np.max(np.linalg.norm(v, axis=1))) if n else 0.0
     reach = h + 2.0 * (2.0 * dt * vmax) + 1e-12
-    rows, cols, vals, b, D, keys = [], [], [], [], [], []
+    rows, cols, vals, b, D, walls = [], [], [], [], [], []
+    pairs = np.zeros((0, 2), int)
     k = 0
     if n > 1:
         L = box.lengths
@@ -73,7 +86,6 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
             Dp = dist - 2 * R
             D.append(Dp)
             b.append((h - Dp) / dt)
-            keys += [("p", int(a), int(c)) for a, c in zip(i, j)]
             k = m
     for axis, Lx in ((0, box.Lx), (1, box.Ly)):
         if box.periodic[axis]:
@@ -88,12 +100,13 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
             vals.append(np.full(len(near), sign))
             D.append(gap[near])
             b.append((h - gap[near]) / dt)
-            keys += [("w", axis, side, int(a)) for a in near]
+            walls.append(np.stack([np.full(len(near), axis), np.full(len(near), side), near], 1))
             k += len(near)
     if k == 0:
-        return Gaps(sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0), [])
+        return Gaps(sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0))
     G = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(k, 2 * n))
-    return Gaps(G, np.concatenate(b), np.concatenate(D), keys)
+    return Gaps(G, np.concatenate(b), np.concatenate(D), pairs,
+                np.concatenate(walls) if walls else np.zeros((0, 3), int))
 
 
 def _solve(make):
@@ -192,36 +205,48 @@ def _line_search(Vd: float, dd: float, r: np.ndarray, q: np.ndarray, rho: float)
     """The exact minimiser ``t > 0`` of ``phi(V + t d)`` along a descent direction ``d``: the
     root of ``psi(t) = Vd + t dd - (1/rho) sum_k q_k max(0, r_k - t q_k)``, increasing and
     piecewise linear (``Vd = d . (V - V*)``, ``dd = |d|^2``, ``r = lam + rho (b - G V)``,
-    ``q = rho G d``), found between its breakpoints ``t_k = r_k / q_k``."""
-    keep = (r > 0) | (q < 0)  # the others stay at max(...) = 0 for every t > 0
-    r, q = r[keep], q[keep]
+    ``q = rho G d``).  Term ``k`` is on where ``r_k - t q_k > 0``: from ``t = 0`` to
+    ``t_k = r_k / q_k`` if ``q_k > 0 < r_k``, from ``t_k`` on if ``q_k < 0 > r_k``, always if
+    ``q_k < 0 <= r_k``.  On a piece ``psi = a + c t`` with ``a = Vd - sum_on q_k r_k / rho``,
+    ``c = dd + sum_on q_k^2 / rho``; the breakpoints sorted, ``(a, c)`` after each by a cumulative
+    sum, the root is ``-a / c`` on the first piece whose right end has ``psi >= 0``; only the
+    breakpoints below an upper bound of the root are sorted."""
+    qr, qq = q * r / rho, q * q / rho
+    on = ((q > 0) & (r > 0)) | ((q < 0) & (r >= 0))
+    off_at = (q > 0) & (r > 0)  # switch off at t_k
+    on_at = (q < 0) & (r < 0)  # switch on at t_k
+    a0 = Vd - qr[on].sum()
+    c0 = dd + qq[on].sum()
+    # the terms that only switch off contribute >= -q_k r_k / rho and the others >= 0, so the
+    # root is at most t_up = (sum_{q_k > 0 < r_k} q_k r_k / rho - Vd) / dd: later breakpoints are left out
+    t_up = (qr[off_at].sum() - Vd) / dd
+    k = np.flatnonzero(off_at | on_at)
+    tk = r[k] / q[k]
+    k, tk = k[tk <= t_up], tk[tk <= t_up]
+    if not len(k):
+        return float(-a0 / c0)
+    sign = np.where(on_at[k], 1.0, -1.0)  # +1: the term comes on
+    order = np.argsort(tk)
+    tk, k, sign = tk[order], k[order], sign[order]
+    a = a0 - np.cumsum(sign * qr[k])
+    c = c0 + np.cumsum(sign * qq[k])
+    a_before = np.concatenate([[a0], a[:-1]])
+    c_before = np.concatenate([[c0], c[:-1]])
+    hit = np.flatnonzero(a_before + c_before * tk >= 0)  # psi at the right end of each piece
+    j = hit[0] if len(hit) else len(tk)
+    aj, cj = (a_before[j], c_before[j]) if j < len(tk) else (a[-1], c[-1])
+    return float(-aj / cj)
 
-    def psi(t):
-        return Vd + t * dd - q @ np.maximum(0.0, r - t * q) / rho
 
-    nz = q != 0
-    tk = r[nz] / q[nz]
-    tk = tk[tk > 0]
-    on = r > 0  # the piece at t = 0+; its root, if no breakpoint comes first
-    t0 = -(Vd - q[on] @ r[on] / rho) / (dd + q[on] @ q[on] / rho)
-    if not len(tk) or tk.min() >= t0:
-        return float(t0)
-    tk = np.sort(tk)
-    lo, hi = 0, len(tk)  # the first breakpoint with psi >= 0, by bisection
-    while lo < hi:
-        m = (lo + hi) // 2
-        if psi(tk[m]) >= 0:
-            hi = m
-        else:
-            lo = m + 1
-    a = tk[lo - 1] if lo > 0 else 0.0
-    z = tk[lo] if lo < len(tk) else a + 1.0
-    on = (r - 0.5 * (a + z) * q) > 0  # the linear piece of psi that holds its root
-    return float(-(Vd - q[on] @ r[on] / rho) / (dd + q[on] @ q[on] / rho))
+def _factor(H: sp.spmatrix):
+    """Sparse LU of the symmetric positive definite ``H`` (symmetric mode, no pivoting)."""
+    from scipy.sparse.linalg import splu
+
+    return splu(H.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
-                   tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100):
+                   tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5):
     """``argmin 1/2 |V - V*|^2, G V >= b`` by the augmented Lagrangian method with a
     semismooth Newton inner solve.
 
@@ -233,54 +258,103 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     convex, piecewise quadratic, with gradient ``V - V* - G^T max(0, lam^k + rho (b - G V))``.
     Inner: Newton steps ``(I + rho G_A^T G_A) d = -grad phi_k`` (``A`` the terms of the max
     that are positive, so the generalised Hessian is symmetric positive definite whatever
-    the contact network: a sparse LU of a ``2N x 2N`` matrix) with the exact line search
-    (``_line_search``); on a piecewise quadratic this ends when the active pieces repeat.
-    The last factorisation serves again while ``rho`` and ``A`` stay.  ``rho`` grows from
-    ``rho0`` by ``growth`` per outer iteration up to ``rho``: a small ``rho`` first, where
+    the contact network) with the exact line search (``_line_search``); on a piecewise
+    quadratic this ends when the active pieces repeat.  Each Newton matrix is factorised by a
+    sparse LU (``_factor``), which serves again while ``rho`` and ``A`` stay.  ``rho`` grows
+    from ``rho0`` by ``growth`` per outer iteration up to ``rho``: a small ``rho`` first, where
     ``phi`` is nearly quadratic and Newton takes few steps, then a large one, where each
     multiplier update gains a factor ``1 + rho sigma`` (``sigma`` an eigenvalue of
-    ``G_A G_A^T``).  Stops when the KKT residuals (``kkt_residuals``) of ``(V, lam^{k+1})`` are
+    ``G_A G_A^T``).  Where ``sigma`` is tiny (a nearly self-balanced loop of contacts in a
+    jammed packing) the updates at ``rho`` shrink slowly along one direction; two parallel
+    updates in a row (cosine >= 0.99, the second shorter) are summed as a geometric series
+    (``_extrapolate``), the ratio test stopping the jump at the first multiplier to reach 0.
+
+    Working set: the inner solve sees only the gaps ``W`` whose slack ``G_k V - b_k`` was below
+    ``window max|V*|`` (at ``V*``, then at each check), the others having ``lam_k = 0``.  When an
+    inner solve ends, every gap is checked; where one outside ``W`` is violated (its term of the
+    max positive), ``W`` takes the gaps now within the window and the inner solve goes on.  So
+    each ``V^{k+1}`` minimises the whole ``phi_k``: the terms outside ``W`` are zero there with
+    zero gradient.
+
+    Stops when the KKT residuals (``kkt_residuals``, all gaps) of ``(V, lam^{k+1})`` are
     ``<= tol`` (primal, dual, complementarity) and the stationarity residual, which is the inner
     gradient, within ``max(tol, 16 eps rho)``, the round-off of ``rho (b - G V)``.  Starts from
-    ``lam = 0, V = V*``, so the result depends on ``(V*, G, b)`` only.  Returns V, lam and the number of factorisations;
-    ``None`` for V if ``max_outer`` passed first."""
-    from scipy.sparse.linalg import splu
-
-    G, b = gaps.G.tocsr(), gaps.b
+    ``lam = 0, V = V*``, so the result depends on ``(V*, G, b)`` only.  Returns V, lam (every
+    gap) and the number of LU factorisations; ``None`` for V if ``max_outer`` passed first."""
+    Gf, bf = gaps.G.tocsr(), gaps.b
     n2 = len(Vs)
     I = sp.eye(n2, format="csc")
-    s = 1.0 + np.abs(b).max()
-    lam = np.zeros(len(b))
+    s = 1.0 + np.abs(bf).max()
+    band = window * max(float(np.abs(Vs).max()), np.finfo(float).tiny)
+    lam_f = np.zeros(len(bf))
     V = Vs.copy()
+    W = np.flatnonzero(Gf @ V - bf < band)
+    G, b, lam = Gf[W], bf[W], lam_f[W]
+    GT = G.T.tocsr()
     rho_max = rho
     rho = rho0
     lu, lu_key, factorisations = None, None, 0
+    last = None  # the last multiplier update at rho_max
     for _ in range(max_outer):
         floor = 16 * np.finfo(float).eps * rho  # the round-off of rho (b - G V) relative to |b|
-        A = None
-        for _ in range(max_inner):
-            r = lam + rho * (b - G @ V)
-            A_new = np.flatnonzero(r > 0)
-            grad = V - Vs - G.T @ np.maximum(0.0, r)
-            if A is not None and np.array_equal(A_new, A) or np.abs(grad).max() <= floor * s:
-                break  # the last step was exact on its piece (or the gradient is round-off)
-            A = A_new
-            key = (rho, A.tobytes())
-            if key != lu_key:  # the last factorisation serves again at the same rho and pieces
-                GA = G[A]
-                lu = splu((I + rho * (GA.T @ GA)).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                          options={"SymmetricMode": True})
-                lu_key = key
-                factorisations += 1
-            d = -lu.solve(grad)
-            t = _line_search(float(d @ (V - Vs)), float(d @ d), r, rho * (G @ d), rho)
-            V = V + t * d
-        lam = np.maximum(0.0, lam + rho * (b - G @ V))
-        rho = min(rho * growth, rho_max)
-        k = kkt_residuals(Vs, gaps, V, lam)
+        while True:
+            A = None
+            GV = G @ V
+            for _ in range(max_inner):
+                r = lam + rho * (b - GV)
+                A_new = np.flatnonzero(r > 0)
+                grad = V - Vs - GT @ np.maximum(0.0, r)
+                if A is not None and np.array_equal(A_new, A) or np.abs(grad).max() <= floor * s:
+                    break  # the last step was exact on its piece (or the gradient is round-off)
+                A = A_new
+                key = (rho, W.tobytes(), A.tobytes())
+                if key != lu_key:  # the last factorisation serves again at the same rho and pieces
+                    GA = G[A]
+                    lu = _factor(I + rho * (GA.T @ GA))
+                    lu_key = key
+                    factorisations += 1
+                d = -lu.solve(grad)
+                Gd = G @ d
+                t = _line_search(float(d @ (V - Vs)), float(d @ d), r, rho * Gd, rho)
+                V = V + t * d
+                GV = G @ V
+            w_f = Gf @ V - bf
+            out = np.ones(len(bf), bool)
+            out[W] = False
+            if not np.any(out & (w_f < 0)):
+                break  # no term outside W is positive: V minimises the whole phi_k
+            lam_f[W] = lam
+            W = np.flatnonzero(~out | (w_f < band))
+            G, b, lam = Gf[W], bf[W], lam_f[W]
+            GT = G.T.tocsr()
+            lu_key = None
+        lam_new = np.maximum(0.0, lam + rho * (b - GV))
+        step = lam_new - lam
+        lam = lam_new
+        lam_f[:] = 0.0
+        lam_f[W] = lam
+        k = kkt_residuals(Vs, gaps, V, lam_f)
         if max(k["primal"], k["dual"], k["complementarity"]) <= tol and k["stationarity"] <= max(tol, floor * s):
-            return V, lam, factorisations
-    return None, lam, factorisations
+            return V, lam_f, factorisations
+        if rho == rho_max and last is not None and len(last) == len(step) and \
+                step @ last >= 0.99 * np.linalg.norm(step) * np.linalg.norm(last) and 0 < step @ step < last @ last:
+            lam = _extrapolate(lam, step, np.linalg.norm(step) / np.linalg.norm(last))
+            last = None
+        else:
+            last = step if rho == rho_max else None
+        rho = min(rho * growth, rho_max)
+    return None, lam_f, factorisations
+
+
+def _extrapolate(lam: np.ndarray, step: np.ndarray, c: float) -> np.ndarray:
+    """The multipliers where updates ``step, c step, c^2 step, ...`` (parallel, shrinking by
+    ``c < 1``: linear convergence along one direction of the dual) lead, ``lam + tau step`` with
+    ``tau = c / (1 - c)`` (Aitken), stopped by the ratio test where a multiplier reaches 0."""
+    dec = step < 0
+    tau = c / (1.0 - c)
+    if np.any(dec):
+        tau = min(tau, float(np.min(lam[dec] / -step[dec])))
+    return np.maximum(0.0, lam + tau * step)
 
 
 def project_uzawa(Vs: np.ndarray, gaps: Gaps, tol: float = 1e-13, max_iter: int = 200000):
@@ -321,9 +395,9 @@ class Contacts:
     def __call__(self, box: Box, particles: Particles, v: np.ndarray, dt: float) -> np.ndarray:
         t0 = time.perf_counter()
         Vs = v.reshape(-1)
-        vref = v
-        for _ in range(5):  # the projected velocities may be faster: widen the search until stable
-            gaps = near_gaps(box, particles.x, particles.R, vref, dt, self.h)
+        speed = float(np.linalg.norm(v, axis=1).max()) if len(v) else 0.0
+        while True:  # the gaps of speeds up to 2 speed; widened where the projection is faster
+            gaps = near_gaps(box, particles.x, particles.R, v, dt, self.h, vmax=speed)
             if len(gaps.b) == 0 or np.all(gaps.G @ Vs >= gaps.b):
                 self.skipped += 1
                 self.active = 0
@@ -338,14 +412,15 @@ class Contacts:
                 V, lam, it = project_osqp(Vs, gaps, self._warm if self.solver == "osqp" else None)
             elif self.solver == "uzawa":
                 V, lam, it = project_uzawa(Vs, gaps)
-            vmax_new = np.abs(V).max()
-            if vmax_new <= np.abs(vref).max() * (1 + 1e-12):
+            speed_new = float(np.linalg.norm(V.reshape(-1, 2), axis=1).max())
+            if speed_new <= 2.0 * speed:
                 break
-            vref = np.maximum(np.abs(v), vmax_new)
+            speed = speed_new
         self.calls += 1
         self.iterations = it
         act = lam > 1e-12
         self.active = int(act.sum())
-        self._warm = {k: float(val) for k, val, a in zip(gaps.keys, lam, act) if a}
+        if self.solver == "osqp":
+            self._warm = {k: float(val) for k, val, a in zip(gaps.keys, lam, act) if a}
         self.seconds = time.perf_counter() - t0
         return V.reshape(-1, 2)

@@ -346,3 +346,48 @@ def test_a_chain_of_contacts_across_the_periodic_box_moves_as_one():
     v = np.random.default_rng(5).standard_normal((n, 2))
     V = Contacts(h=h)(box, P, v, 0.01)
     assert np.abs(V[:, 0] - v[:, 0].mean()).max() <= 1e-12 and np.abs(V[:, 1] - v[:, 1]).max() <= 1e-12
+
+
+def test_the_newton_projection_ends_on_a_jammed_2000_disk_packing():
+    """Step 3 of ``benchmarks/contacts.py``'s 2,000 disks at 60 % (compression placement, seed 0):
+    3,124 active gaps on 4,000 unknowns, and a nearly self-balanced loop of contacts on which the
+    multiplier updates at rho = 1e4 shrank by less than 1e-3 per iteration, so the method of
+    multipliers alone did not end in 50 outer iterations (primal residual stuck at 1.7e-10).
+    With the updates extrapolated it ends, to the KKT tolerances of
+    ``test_newton_projection_meets_its_kkt_conditions_on_dense_configurations``, and equals
+    OSQP's polished projection (measured 2.7e-14 of the largest speed; 1e-10 as there)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_jammed_2000.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None and int((lam > 0).sum()) > 3000
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-13
+    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
+    Vo, _, _ = project_osqp(Vs, gaps)
+    assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_line_search_finds_the_root_of_the_directional_derivative(seed):
+    """``_line_search`` returns the root of the increasing piecewise linear
+    ``psi(t) = Vd + t dd - sum_k q_k max(0, r_k - t q_k) / rho``: psi there is 0 to round-off
+    (1e-12 of its scale), checked against psi evaluated directly, with every kind of term
+    (switching off, switching on, always on, never on)."""
+    from squirm.contact import _line_search
+
+    rng = np.random.default_rng(seed)
+    m, rho = 200, 10.0 ** rng.uniform(0, 4)
+    r, q = rng.standard_normal(m), rng.standard_normal(m)
+    dd = rng.uniform(0.1, 2.0)
+
+    def psi(t, Vd):
+        return Vd + t * dd - q @ np.maximum(0.0, r - t * q) / rho
+
+    Vd = -abs(rng.standard_normal()) - psi(0.0, 0.0) * (psi(0.0, 0.0) > 0)  # psi(0) < 0: a descent direction
+    assert psi(0.0, Vd) < 0
+    t = _line_search(Vd, dd, r, q, rho)
+    scale = abs(Vd) + dd * t + np.abs(q) @ (np.abs(r) + t * np.abs(q)) / rho
+    assert t > 0 and abs(psi(t, Vd)) <= 1e-12 * scale
