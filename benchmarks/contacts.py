@@ -16,14 +16,18 @@ difference of the projected velocities from ``osqp``'s and the KKT residuals of 
 (``squirm.contact.kkt_residuals``).  ``scaling``: N = 300, 2000, 10000 disks at 60 %, the
 margin at the same h/R as the table (0.207), dt scaled with R (``alpha/2 dt = 0.51 R``, the
 table's dt 0.02), placed by the compression (``compressed_placement``): median seconds,
-factorisations, active gaps, and the exponent of the growth.
-The load average of the machine is recorded at the start and the end.
+factorisations, active gaps, and the exponent of the growth.  Times are wall clock and the
+process's CPU time (``time.process_time``, less sensitive to a loaded machine); ``fallbacks``
+counts the projections the Newton method left to OSQP.  Each row is printed as one JSON line
+when done (with the load average then), and the whole as one JSON document at the end; the
+load average is recorded at the start and the end.
 
 Usage: ``python benchmarks/contacts.py [--steps 5] [--scaling-n 300,2000,10000] [--uzawa-max-dt 0.1]``.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import time
 
@@ -76,28 +80,29 @@ def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int |
     """Median seconds per projection of ``name`` over ``seq``; its V and multipliers per step."""
     box = Box()
     proj = Contacts(h=h, solver=name) if name != "osqp-loose" else None
-    times, Vs_out, its, act = [], [], [], []
+    times, cpu, Vs_out, its, act = [], [], [], [], []
     warm = None
     for x, v in seq[:limit]:
         P = Particles(x, 0.0, 1.0, R)
+        t0, c0 = time.perf_counter(), time.process_time()
         if proj is not None:
-            t0 = time.perf_counter()
             V = proj(box, P, v, dt)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
             its.append(proj.iterations)
             act.append(proj.active)
         else:
-            t0 = time.perf_counter()
             gaps = near_gaps(box, x, R, v, dt, h)
             Vf, lam, it = osqp_loose(v.ravel(), gaps, warm)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
             warm = {"lam": dict(zip(gaps.keys, lam)), "V": Vf}
             V = Vf.reshape(-1, 2)
             its.append(it)
             act.append(int((lam > 1e-12).sum()))
         Vs_out.append(V)
-    return {"median_s": float(np.median(times)), "max_s": float(np.max(times)), "iterations": its, "active": act,
-            "V": Vs_out}
+    return {"median_s": float(np.median(times)), "max_s": float(np.max(times)), "median_cpu_s": float(np.median(cpu)),
+            "iterations": its, "active": act, "fallbacks": proj.fallbacks if proj is not None else 0, "V": Vs_out}
 
 
 def compare(seq, ref, other, R, h, dt) -> dict:
@@ -140,15 +145,15 @@ def table(steps: int, uzawa_max_dt: float) -> list:
         row = {"dt": dt, "n": n, "fraction": n * np.pi * R**2, "steps": steps,
                "active_max": int(max(res["newton"]["active"]))}
         for name, r in res.items():
-            row[name] = {"median_s": r["median_s"], "max_s": r["max_s"],
+            row[name] = {"median_s": r["median_s"], "max_s": r["max_s"], "median_cpu_s": r["median_cpu_s"],
                          "ratio_to_newton": r["median_s"] / res["newton"]["median_s"],
-                         "iterations": r["iterations"]}
+                         "cpu_ratio_to_newton": r["median_cpu_s"] / res["newton"]["median_cpu_s"],
+                         "iterations": r["iterations"], "fallbacks": r["fallbacks"]}
             if name != "osqp":
                 cmp = compare(seq[:len(r["V"])], res["osqp"], r, R, h, dt)
                 row[name] |= cmp
         rows.append(row)
-        print(f"# dt {dt}: " + ", ".join(f"{k} {v['median_s'] * 1e3:.1f} ms" for k, v in row.items()
-                                         if isinstance(v, dict)), flush=True)
+        _line("table", row)
     return rows
 
 
@@ -163,12 +168,21 @@ def scaling(ns: list[int], steps: int) -> dict:
         placed = time.perf_counter() - t0
         r = run_solver("newton", seq, R, h, dt)
         rows.append({"n": n, "R": R, "h": h, "dt": dt, "median_s": r["median_s"], "max_s": r["max_s"],
-                     "factorisations": r["iterations"], "active": r["active"], "sequence_s": placed})
-        print(f"# scaling n {n}: {r['median_s'] * 1e3:.1f} ms, factorisations {r['iterations']}", flush=True)
-    t = np.array([r["median_s"] for r in rows])
+                     "median_cpu_s": r["median_cpu_s"], "factorisations": r["iterations"], "active": r["active"],
+                     "fallbacks": r["fallbacks"], "sequence_s": placed})
+        _line("scaling", rows[-1])
     N = np.array(ns, float)
-    exps = [float(np.log(t[k + 1] / t[k]) / np.log(N[k + 1] / N[k])) for k in range(len(N) - 1)]
-    return {"rows": rows, "exponents": exps}
+
+    def exponents(key):
+        t = np.array([r[key] for r in rows])
+        return [float(np.log(t[k + 1] / t[k]) / np.log(N[k + 1] / N[k])) for k in range(len(N) - 1)]
+
+    return {"rows": rows, "exponents": exponents("median_s"), "cpu_exponents": exponents("median_cpu_s")}
+
+
+def _line(part: str, row: dict) -> None:
+    """One row as one JSON line, printed when it is done (with the load average then)."""
+    print(json.dumps({"part": part, "load": os.getloadavg(), **row}), flush=True)
 
 
 def main():
