@@ -170,7 +170,7 @@ def viscosity_cmd(
     beta: Annotated[str, typer.Option("--beta", help="Second squirming mode of the active runs, comma separated (a sweep axis; one passive run serves them all): > 0 pullers, < 0 pushers, 0 neutral (the paper's), each in [-10, 10].")] = "0",
     t_end: Annotated[float, typer.Option("--t-end", help="Final time of each run [time units].")] = 8.0,
     dt: Annotated[float, typer.Option(help="Time step [time units]; with the default ab2, 0.01 is as accurate in the trajectories as Euler at 0.005 (docs/campaigns.md#the-time-step-of-a-campaign). The paper: Euler (eq. 21), no time step stated.")] = 0.01,
-    integrator: opt.IntegratorOpt = "ab2",
+    integrator: opt.IntegratorOpt = "ab2", contact: opt.ContactOpt = Common.contact,
     grid: opt.GridOpt = "auto", tol: opt.TolOpt = 0.01, margin: opt.MarginOpt = Common.margin,
     radius: opt.RadiusOpt = 0.015, method: opt.MethodOpt = "cutfem", element: opt.ElementOpt = "auto",
     shear_rate: Annotated[float, typer.Option("--shear-rate", help="Shear rate gamma_dot [1/time] (walls at -/+ gamma_dot/2).")] = 1.0,
@@ -188,7 +188,8 @@ def viscosity_cmd(
         return report.viscosity_status(status, campaign.status(status))
     c = campaign.prepare(phi=phi, n=n, fractions=fractions, seeds=seeds, beta=beta, shear_rate=shear_rate,
                          workers=workers, scheduler=scheduler, out=out_dir, grid=grid, tol=tol, margin=margin,
-                         radius=radius, method=method, element=element, dt=dt, t_end=t_end, integrator=integrator)
+                         radius=radius, method=method, element=element, dt=dt, t_end=t_end, integrator=integrator,
+                         contact=contact)
     try:
         plans, est, how = campaign.estimate(c, note=lambda s: err.print(s, markup=False))
     except RuntimeError as e:

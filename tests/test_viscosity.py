@@ -310,3 +310,18 @@ def test_the_progress_poll_counts_every_run_up_to_the_planned_total(tmp_path):
     done = [d for d, _ in seen]
     assert done == sorted(done) and 0 <= done[0] and 5 <= done[-1] <= 10
     assert all(read(tmp_path / "v" / f"{p.id}.h5")["complete_steps"] == 5 for p in pts)
+
+
+def test_the_contact_solver_of_a_campaign_is_passed_to_every_run_and_kept(tmp_path, capsys):
+    """``squirm viscosity --contact osqp``: every run file records ``contact = osqp`` as ``squirm
+    run`` does, and a rerun on the same ``--out`` with another solver is refused (exit 2), as
+    for every option a run was made with."""
+    out = tmp_path / "v"
+    assert main(["viscosity", *SMALL, "--t-end", "0.02", "--contact", "osqp", "--out", str(out)]) == 0
+    files = sorted(out.glob("rheometer_*.h5"))
+    assert len(files) == 2 and all(read(f)["parameters"]["contact"] == "osqp" for f in files)
+    capsys.readouterr()
+    assert main(["viscosity", *SMALL, "--t-end", "0.02", "--out", str(out), "--dry-run"]) == 2
+    assert "was run with contact = osqp, this campaign asks for newton" in capsys.readouterr().err
+    assert main(["viscosity", *SMALL, "--t-end", "0.02", "--contact", "bogus", "--out", str(out), "--dry-run"]) == 2
+    assert "--contact" in capsys.readouterr().err

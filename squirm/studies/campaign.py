@@ -72,7 +72,7 @@ def prepare(*, phi: float, n: str | None, fractions: str | None, seeds: str, bet
             workers: int | None, scheduler: str | None, out: Path, **common) -> Campaign:
     """Every option of ``squirm viscosity`` checked (``InputError`` naming the first bad one), and
     its runs: ``common`` holds the options each run shares (``Common``'s fields: grid, tol, margin,
-    radius, method, element, dt, t_end, integrator)."""
+    radius, method, element, dt, t_end, integrator, contact)."""
     fr = campaign_fractions(n, fractions, common["radius"])
     sd = parse_list(seeds, "--seeds", int, nonnegative=True, distinct=True)
     betas = parse_list(beta, "--beta", distinct=True)
@@ -207,7 +207,7 @@ def _written(path: Path) -> int:
 
 # options of a campaign's run that a file found under its name must have been run with
 SAME = {"dt": float, "t-end": float, "integrator": str, "radius": float, "method": str, "margin": float,
-        "phi": float, "shear-rate": float, "passive": bool, "beta": float, "grid": int}
+        "phi": float, "shear-rate": float, "passive": bool, "beta": float, "grid": int, "contact": str}
 
 
 def mismatch(point: Point, path: Path) -> str | None:
@@ -218,7 +218,9 @@ def mismatch(point: Point, path: Path) -> str | None:
         par = load(path).parameters
     except (DamagedFileError, OSError, KeyError):
         return None  # a damaged file is the sweep's to redo
-    return _differs(point, {key: par.get(key.replace("-", "_"), 0.0 if key == "beta" else None) for key in SAME}, path)
+    had = {key: par.get(key.replace("-", "_"), 0.0 if key == "beta" else None) for key in SAME
+           if key != "contact" or "contact" in par}  # a file from before --contact is not compared on it
+    return _differs(point, had, path)
 
 
 def _differs(point: Point, had: dict, where) -> str | None:
