@@ -408,10 +408,10 @@ class Contacts:
             if self.solver == "newton":
                 V, lam, it = project_newton(Vs, gaps)
                 self.fallbacks += V is None
-            if self.solver == "osqp" or V is None:  # OSQP also where the Newton method did not end
-                V, lam, it = project_osqp(Vs, gaps, self._warm if self.solver == "osqp" else None)
             elif self.solver == "uzawa":
                 V, lam, it = project_uzawa(Vs, gaps)
+            if V is None:  # osqp, or where the Newton method did not end
+                V, lam, it = project_osqp(Vs, gaps, self._warm if self.solver == "osqp" else None)
             speed_new = float(np.linalg.norm(V.reshape(-1, 2), axis=1).max())
             if speed_new <= 2.0 * speed:
                 break

@@ -391,3 +391,21 @@ def test_the_line_search_finds_the_root_of_the_directional_derivative(seed):
     t = _line_search(Vd, dd, r, q, rho)
     scale = abs(Vd) + dd * t + np.abs(q) @ (np.abs(r) + t * np.abs(q)) / rho
     assert t > 0 and abs(psi(t, Vd)) <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("solver, project",
+                         [("uzawa", project_uzawa), ("osqp", project_osqp), ("newton", project_newton)])
+def test_each_contact_solver_is_the_one_that_runs(solver, project):
+    """``Contacts(solver=...)`` projects by that solver: its V and iteration count are the
+    solver's own on the same QP, bit for bit (``--contact uzawa`` once ran OSQP)."""
+    box, R, h = Box(), 0.02, 0.004
+    from squirm.placement import lattice_placement
+
+    rng = np.random.default_rng(5)
+    x = lattice_placement(box, int(round(0.45 * box.area / (np.pi * R**2))), R, h, rng, sweeps=3)
+    v = rng.standard_normal(x.shape)
+    proj = Contacts(h=h, solver=solver)
+    V = proj(box, Particles(x, 0.0, 1.0, R), v, 0.01)
+    gaps = near_gaps(box, x, R, v, 0.01, h)
+    V1, _, it = project(v.ravel(), gaps)
+    assert proj.calls == 1 and proj.iterations == it and np.array_equal(V, V1.reshape(-1, 2))
