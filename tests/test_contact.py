@@ -409,3 +409,20 @@ def test_each_contact_solver_is_the_one_that_runs(solver, project):
     gaps = near_gaps(box, x, R, v, 0.01, h)
     V1, _, it = project(v.ravel(), gaps)
     assert proj.calls == 1 and proj.iterations == it and np.array_equal(V, V1.reshape(-1, 2))
+
+
+@pytest.mark.parametrize("fraction", [0.6, 0.7])
+def test_placement_beyond_random_addition_is_reproducible_from_its_seed(fraction):
+    """53 / 62 disks of R = 0.06 (60 / 70 %), where random sequential addition stops at 45 %: the
+    compression places them all, every gap at least the margin, the same centres from the
+    same seed and others from another."""
+    from squirm.placement import place
+
+    box, R, h = Box(), 0.06, np.sqrt(2) / 350
+    n = int(round(fraction / (np.pi * R**2)))
+    with pytest.raises(PlacementError):
+        random_placement(box, n, R, h, np.random.default_rng(0))
+    x = place(box, n, R, h, np.random.default_rng(0))
+    assert len(x) == n and min_gap(box, Particles(x, 0.0, 1.0, R)) >= h
+    assert np.array_equal(x, place(box, n, R, h, np.random.default_rng(0)))
+    assert not np.array_equal(x, place(box, n, R, h, np.random.default_rng(1)))
