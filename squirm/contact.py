@@ -246,7 +246,8 @@ def _factor(H: sp.spmatrix):
 
 
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
-                   tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5):
+                   tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
+                   lam0: np.ndarray | None = None):
     """``argmin 1/2 |V - V*|^2, G V >= b`` by the augmented Lagrangian method with a
     semismooth Newton inner solve.
 
@@ -279,16 +280,17 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     Stops when the KKT residuals (``kkt_residuals``, all gaps) of ``(V, lam^{k+1})`` are
     ``<= tol`` (primal, dual, complementarity) and the stationarity residual, which is the inner
     gradient, within ``max(tol, 16 eps rho)``, the round-off of ``rho (b - G V)``.  Starts from
-    ``lam = 0, V = V*``, so the result depends on ``(V*, G, b)`` only.  Returns V, lam (every
+    ``lam = 0, V = V*`` (or ``lam0, V* + G^T lam0`` where given: a warm start, which
+    ``Contacts`` does not use), so the result depends on ``(V*, G, b)`` only.  Returns V, lam (every
     gap) and the number of LU factorisations; ``None`` for V if ``max_outer`` passed first."""
     Gf, bf = gaps.G.tocsr(), gaps.b
     n2 = len(Vs)
     I = sp.eye(n2, format="csc")
     s = 1.0 + np.abs(bf).max()
     band = window * max(float(np.abs(Vs).max()), np.finfo(float).tiny)
-    lam_f = np.zeros(len(bf))
-    V = Vs.copy()
-    W = np.flatnonzero(Gf @ V - bf < band)
+    lam_f = np.zeros(len(bf)) if lam0 is None else np.maximum(0.0, np.asarray(lam0, float))
+    V = Vs.copy() if lam0 is None else Vs + Gf.T @ lam_f
+    W = np.flatnonzero((Gf @ V - bf < band) | (lam_f > 0))
     G, b, lam = Gf[W], bf[W], lam_f[W]
     GT = G.T.tocsr()
     rho_max = rho
