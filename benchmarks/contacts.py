@@ -22,7 +22,8 @@ counts the projections the Newton method left to OSQP.  Each row is printed as o
 when done (with the load average then), and the whole as one JSON document at the end; the
 load average is recorded at the start and the end.
 
-Usage: ``python benchmarks/contacts.py [--steps 5] [--scaling-n 300,2000,10000] [--uzawa-max-dt 0.1]``.
+Usage: ``python benchmarks/contacts.py [--steps 5] [--scaling-n 300,2000,10000] [--uzawa-max-dt 0.1]
+[--no-table] [--placement compression | lattice]``.
 """
 
 from __future__ import annotations
@@ -36,16 +37,22 @@ from _common import emit, parser
 
 from squirm.contact import Contacts, kkt_residuals, near_gaps
 from squirm.geometry import Box, Particles
-from squirm.placement import compressed_placement, place
+from squirm.placement import compressed_placement, lattice_placement, place
 
 H_OVER_R = (np.sqrt(2) / 350) / 0.0195  # the paper's margin at the suspension's radius
 
 
-def sequence(n: int, R: float, h: float, dt: float, steps: int) -> list:
-    """``(x, V*)`` of ``steps`` steps of projected free swimmers (module docstring)."""
+def sequence(n: int, R: float, h: float, dt: float, steps: int, placement: str = "compression") -> list:
+    """``(x, V*)`` of ``steps`` steps of projected free swimmers (module docstring); above 45 %
+    placed by ``placement``: the compression, or a shaken triangular lattice (``lattice``)."""
     box = Box()
     rng0 = np.random.default_rng(0)
-    x = place(box, n, R, h, rng0) if n * np.pi * R**2 < 0.45 else compressed_placement(box, n, R, h, rng0)[0]
+    if n * np.pi * R**2 < 0.45:
+        x = place(box, n, R, h, rng0)
+    elif placement == "lattice":
+        x = lattice_placement(box, n, R, h, rng0, sweeps=3)
+    else:
+        x = compressed_placement(box, n, R, h, rng0)[0]
     rng = np.random.default_rng(1)
     theta = rng.uniform(0, 2 * np.pi, n)
     proj = Contacts(h=h)
@@ -157,19 +164,19 @@ def table(steps: int, uzawa_max_dt: float) -> list:
     return rows
 
 
-def scaling(ns: list[int], steps: int) -> dict:
+def scaling(ns: list[int], steps: int, placement: str = "compression") -> dict:
     rows = []
     for n in ns:
         R = np.sqrt(0.6 / (np.pi * n))
         h = H_OVER_R * R
         dt = 0.02 * R / 0.0195
         t0 = time.perf_counter()
-        seq = sequence(n, R, h, dt, steps)
+        seq = sequence(n, R, h, dt, steps, placement)
         placed = time.perf_counter() - t0
         r = run_solver("newton", seq, R, h, dt)
         rows.append({"n": n, "R": R, "h": h, "dt": dt, "median_s": r["median_s"], "max_s": r["max_s"],
                      "median_cpu_s": r["median_cpu_s"], "factorisations": r["iterations"], "active": r["active"],
-                     "fallbacks": r["fallbacks"], "sequence_s": placed})
+                     "fallbacks": r["fallbacks"], "sequence_s": placed, "placement": placement})
         _line("scaling", rows[-1])
     N = np.array(ns, float)
 
@@ -191,10 +198,13 @@ def main():
     p.add_argument("--scaling-n", default="300,2000,10000")
     p.add_argument("--uzawa-max-dt", type=float, default=0.1)
     p.add_argument("--no-table", action="store_true")
+    p.add_argument("--placement", choices=("compression", "lattice"), default="compression",
+                   help="placement of the scaling's 60 %%: the compression (jammed, slow to place at 10,000) "
+                        "or a shaken triangular lattice")
     a = p.parse_args()
     load0 = os.getloadavg()
     tab = [] if a.no_table else table(a.steps, a.uzawa_max_dt)
-    sc = scaling([int(s) for s in a.scaling_n.split(",")], a.steps) if a.scaling_n else {}
+    sc = scaling([int(s) for s in a.scaling_n.split(",")], a.steps, a.placement) if a.scaling_n else {}
     emit("contacts", load_start=load0, load_end=os.getloadavg(), table=tab, scaling=sc)
 
 
