@@ -247,7 +247,7 @@ def _factor(H: sp.spmatrix):
 
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
                    tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
-                   lam0: np.ndarray | None = None):
+                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-10):
     """``argmin 1/2 |V - V*|^2, G V >= b`` by the augmented Lagrangian method with a
     semismooth Newton inner solve.
 
@@ -279,7 +279,9 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
 
     Stops when the KKT residuals (``kkt_residuals``, all gaps) of ``(V, lam^{k+1})`` are
     ``<= tol`` (primal, dual, complementarity) and the stationarity residual, which is the inner
-    gradient, within ``max(tol, 16 eps rho)``, the round-off of ``rho (b - G V)``.  Starts from
+    gradient, within ``max(tol, 16 eps rho)``, the round-off of ``rho (b - G V)``.  Where the
+    largest of the first three has not fallen tenfold in 10 outer iterations (a loop of contacts
+    the extrapolation does not resolve), it stops at ``stalled_tol`` in their place.  Starts from
     ``lam = 0, V = V*`` (or ``lam0, V* + G^T lam0`` where given: a warm start, which
     ``Contacts`` does not use), so the result depends on ``(V*, G, b)`` only.  Returns V, lam (every
     gap) and the number of LU factorisations; ``None`` for V if ``max_outer`` passed first."""
@@ -297,6 +299,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     rho = rho0
     lu, lu_key, factorisations = None, None, 0
     last = None  # the last multiplier update at rho_max
+    best, stall = np.inf, 0  # the smallest KKT residual so far, outer iterations since it fell tenfold
     for _ in range(max_outer):
         floor = 16 * np.finfo(float).eps * rho  # the round-off of rho (b - G V) relative to |b|
         while True:
@@ -336,7 +339,11 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
         lam_f[:] = 0.0
         lam_f[W] = lam
         k = kkt_residuals(Vs, gaps, V, lam_f)
-        if max(k["primal"], k["dual"], k["complementarity"]) <= tol and k["stationarity"] <= max(tol, floor * s):
+        res = max(k["primal"], k["dual"], k["complementarity"])
+        if res <= tol and k["stationarity"] <= max(tol, floor * s):
+            return V, lam_f, factorisations
+        best, stall = (res, 0) if res <= 0.1 * best else (best, stall + 1)
+        if stall >= 10 and res <= stalled_tol and k["stationarity"] <= max(stalled_tol, floor * s):
             return V, lam_f, factorisations
         if rho == rho_max and last is not None and len(last) == len(step) and \
                 step @ last >= 0.99 * np.linalg.norm(step) * np.linalg.norm(last) and 0 < step @ step < last @ last:

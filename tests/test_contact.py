@@ -426,3 +426,23 @@ def test_placement_beyond_random_addition_is_reproducible_from_its_seed(fraction
     assert len(x) == n and min_gap(box, Particles(x, 0.0, 1.0, R)) >= h
     assert np.array_equal(x, place(box, n, R, h, np.random.default_rng(0)))
     assert not np.array_equal(x, place(box, n, R, h, np.random.default_rng(1)))
+
+
+def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
+    """Step 4 of ``benchmarks/contacts.py --placement lattice``'s 300 disks at 60 % (a shaken
+    triangular lattice): the KKT residual falls to 6.5e-12 and stays within a factor 10 of it for
+    the remaining outer iterations, extrapolation or not; OSQP itself ends at primal 7.8e-12 after
+    50,950 iterations.  The Newton method stops there at its stated ``stalled_tol`` (1e-10)
+    instead of falling back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_300_stall.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
+    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
+    Vo, _, _ = project_osqp(Vs, gaps)
+    assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
