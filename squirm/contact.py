@@ -247,7 +247,7 @@ def _factor(H: sp.spmatrix):
 
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
                    tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
-                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-10):
+                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-9):
     """``argmin 1/2 |V - V*|^2, G V >= b`` by the augmented Lagrangian method with a
     semismooth Newton inner solve.
 

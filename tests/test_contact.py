@@ -432,8 +432,8 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     """Step 4 of ``benchmarks/contacts.py --placement lattice``'s 300 disks at 60 % (a shaken
     triangular lattice): the KKT residual falls to 6.5e-12 and stays within a factor 10 of it for
     the remaining outer iterations, extrapolation or not; OSQP itself ends at primal 7.8e-12 after
-    50,950 iterations.  The Newton method stops there at its stated ``stalled_tol`` (1e-10)
-    instead of falling back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
+    50,950 iterations.  The Newton method stops there (``stalled_tol`` 1e-9) instead of falling
+    back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
     from pathlib import Path
 
     d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_300_stall.npz")
@@ -446,3 +446,21 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
     Vo, _, _ = project_osqp(Vs, gaps)
     assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
+
+
+def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
+    """Step 2 of the same benchmark's 2,000 disks: the primal residual stays at 1.5e-10 from the
+    6th outer iteration on, and the step fell back to OSQP (23,925 iterations, 19 s of CPU, to
+    3.7e-17).  The Newton method stops at ``stalled_tol`` = 1e-9, a gap short of the margin by
+    at most 1e-9 (1 + max|b|) dt = 3e-11 box units here, against h = 2.0e-3; its V is 5.5e-9 of
+    the largest speed from OSQP's (measured; not repeated here for OSQP's cost)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_2000_stall.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
+    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
