@@ -346,3 +346,121 @@ def test_a_chain_of_contacts_across_the_periodic_box_moves_as_one():
     v = np.random.default_rng(5).standard_normal((n, 2))
     V = Contacts(h=h)(box, P, v, 0.01)
     assert np.abs(V[:, 0] - v[:, 0].mean()).max() <= 1e-12 and np.abs(V[:, 1] - v[:, 1]).max() <= 1e-12
+
+
+def test_the_newton_projection_ends_on_a_jammed_2000_disk_packing():
+    """Step 3 of ``benchmarks/contacts.py``'s 2,000 disks at 60 % (compression placement, seed 0):
+    3,124 active gaps on 4,000 unknowns, and a nearly self-balanced loop of contacts on which the
+    multiplier updates at rho = 1e4 shrank by less than 1e-3 per iteration, so the method of
+    multipliers alone did not end in 50 outer iterations (primal residual stuck at 1.7e-10).
+    With the updates extrapolated it ends, to the KKT tolerances of
+    ``test_newton_projection_meets_its_kkt_conditions_on_dense_configurations``, and equals
+    OSQP's polished projection (measured 2.7e-14 of the largest speed; 1e-10 as there)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_jammed_2000.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None and int((lam > 0).sum()) > 3000
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-13
+    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
+    Vo, _, _ = project_osqp(Vs, gaps)
+    assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_line_search_finds_the_root_of_the_directional_derivative(seed):
+    """``_line_search`` returns the root of the increasing piecewise linear
+    ``psi(t) = Vd + t dd - sum_k q_k max(0, r_k - t q_k) / rho``: psi there is 0 to round-off
+    (1e-12 of its scale), checked against psi evaluated directly, with every kind of term
+    (switching off, switching on, always on, never on)."""
+    from squirm.contact import _line_search
+
+    rng = np.random.default_rng(seed)
+    m, rho = 200, 10.0 ** rng.uniform(0, 4)
+    r, q = rng.standard_normal(m), rng.standard_normal(m)
+    dd = rng.uniform(0.1, 2.0)
+
+    def psi(t, Vd):
+        return Vd + t * dd - q @ np.maximum(0.0, r - t * q) / rho
+
+    Vd = -abs(rng.standard_normal()) - psi(0.0, 0.0) * (psi(0.0, 0.0) > 0)  # psi(0) < 0: a descent direction
+    assert psi(0.0, Vd) < 0
+    t = _line_search(Vd, dd, r, q, rho)
+    scale = abs(Vd) + dd * t + np.abs(q) @ (np.abs(r) + t * np.abs(q)) / rho
+    assert t > 0 and abs(psi(t, Vd)) <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("solver, project",
+                         [("uzawa", project_uzawa), ("osqp", project_osqp), ("newton", project_newton)])
+def test_each_contact_solver_is_the_one_that_runs(solver, project):
+    """``Contacts(solver=...)`` projects by that solver: its V and iteration count are the
+    solver's own on the same QP, bit for bit (``--contact uzawa`` once ran OSQP)."""
+    box, R, h = Box(), 0.02, 0.004
+    from squirm.placement import lattice_placement
+
+    rng = np.random.default_rng(5)
+    x = lattice_placement(box, int(round(0.45 * box.area / (np.pi * R**2))), R, h, rng, sweeps=3)
+    v = rng.standard_normal(x.shape)
+    proj = Contacts(h=h, solver=solver)
+    V = proj(box, Particles(x, 0.0, 1.0, R), v, 0.01)
+    gaps = near_gaps(box, x, R, v, 0.01, h)
+    V1, _, it = project(v.ravel(), gaps)
+    assert proj.calls == 1 and proj.iterations == it and np.array_equal(V, V1.reshape(-1, 2))
+
+
+@pytest.mark.parametrize("fraction", [0.6, 0.7])
+def test_placement_beyond_random_addition_is_reproducible_from_its_seed(fraction):
+    """53 / 62 disks of R = 0.06 (60 / 70 %), where random sequential addition stops at 45 %: the
+    compression places them all, every gap at least the margin, the same centres from the
+    same seed and others from another."""
+    from squirm.placement import place
+
+    box, R, h = Box(), 0.06, np.sqrt(2) / 350
+    n = int(round(fraction / (np.pi * R**2)))
+    with pytest.raises(PlacementError):
+        random_placement(box, n, R, h, np.random.default_rng(0))
+    x = place(box, n, R, h, np.random.default_rng(0))
+    assert len(x) == n and min_gap(box, Particles(x, 0.0, 1.0, R)) >= h
+    assert np.array_equal(x, place(box, n, R, h, np.random.default_rng(0)))
+    assert not np.array_equal(x, place(box, n, R, h, np.random.default_rng(1)))
+
+
+def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
+    """Step 4 of ``benchmarks/contacts.py --placement lattice``'s 300 disks at 60 % (a shaken
+    triangular lattice): the KKT residual falls to 6.5e-12 and stays within a factor 10 of it for
+    the remaining outer iterations, extrapolation or not; OSQP itself ends at primal 7.8e-12 after
+    50,950 iterations.  The Newton method stops there (``stalled_tol`` 1e-9) instead of falling
+    back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_300_stall.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
+    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
+    Vo, _, _ = project_osqp(Vs, gaps)
+    assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
+
+
+def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
+    """Step 2 of the same benchmark's 2,000 disks: the primal residual stays at 1.5e-10 from the
+    6th outer iteration on, and the step fell back to OSQP (23,925 iterations, 19 s of CPU, to
+    3.7e-17).  The Newton method stops at ``stalled_tol`` = 1e-9, a gap short of the margin by
+    at most 1e-9 (1 + max|b|) dt = 3e-11 box units here, against h = 2.0e-3; its V is 5.5e-9 of
+    the largest speed from OSQP's (measured; not repeated here for OSQP's cost)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_2000_stall.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
+    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
