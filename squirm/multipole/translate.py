@@ -109,14 +109,16 @@ def _lattice_sums(w, smax, L, R, Z, C, exclude_centre, out):
         out[s] += Rs * acc
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _pair_sums(own, d, smax, periodic, L, R, Z, C, offsets, S):
-    """Fill ``S[offsets[i] + s - 1] = R^s P_s(d_i)`` (or ``(R/d_i)^s`` in free space)."""
-    buf = np.empty(smax.max() + 2 if len(smax) else 2, dtype=np.complex128)
-    for i in range(len(d)):
+    """Fill ``S[offsets[i] + s - 1] = R^s P_s(d_i)`` (or ``(R/d_i)^s`` in free space); the pairs
+    are independent (computed in parallel)."""
+    nb = smax.max() + 2 if len(smax) else 2
+    for i in numba.prange(len(d)):
         sm = smax[i]
         o = offsets[i]
         if periodic:
+            buf = np.empty(nb, dtype=np.complex128)
             _lattice_sums(d[i], sm, L, R, Z, C, own[i], buf)
             for s in range(1, sm + 1):
                 S[o + s - 1] = buf[s]
@@ -234,7 +236,10 @@ def all_pairs(z: np.ndarray, R: float, p: int, eps: float, L: float | None, H: f
     return PairTable(tj, sk, d[keep], own[keep], R, 2 * p + 2, eps, L)
 
 
-@numba.njit(cache=True, fastmath=True)
+CHUNKS = 8  # pair blocks summed separately then in order: the result is the same at any thread count
+
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
 def _translate(targets, sources, coef, smax, offsets, S, C, fA, hbase, hshift, mf, mh, alpha, gamma):
     """Accumulate, over all pairs ``i`` (target j, source k), the Taylor coefficients::
 
@@ -242,12 +247,17 @@ def _translate(targets, sources, coef, smax, offsets, S, C, fA, hbase, hshift, m
         gamma[j, m] += (-1)^m sum_n C(n+m-1, m) S_{n+m} (hbase[k, n] + coef_i hshift[k, n])  (m < mh)
 
     (column 0 of the coefficient arrays is unused).  With ``C(n+m-1, m) = (n+m-1)!/(m! (n-1)!)``
-    each sum is a Hankel product ``(1/m!) sum_n T_{n+m} c_n/(n-1)!``, ``T_s = (s-1)! S_s``.  One
-    thread: a parallel loop here lost 8x on a loaded machine (research/multipole/speed).  ``C``
-    is unused (kept for the callers' signature)."""
+    each sum is a Hankel product ``(1/m!) sum_n T_{n+m} c_n/(n-1)!``, ``T_s = (s-1)! S_s``.  The
+    pairs are cut into ``CHUNKS`` blocks, each summed into its own array (in parallel), and the
+    blocks are added in order, so the result does not depend on the number of threads (numba's
+    parallel lowering also compiles the loop several times faster than a plain serial loop at one
+    thread: research/multipole/speed).  ``C`` is unused (kept for the callers' signature)."""
     nf = fA.shape[1]
     nh = hbase.shape[1]
     npairs = len(targets)
+    size = (npairs + CHUNKS - 1) // CHUNKS
+    acc_a = np.zeros((CHUNKS, alpha.shape[0], alpha.shape[1]), dtype=np.complex128)
+    acc_g = np.zeros((CHUNKS, gamma.shape[0], gamma.shape[1]), dtype=np.complex128)
     top = (smax.max() if npairs else 1) + max(nf, nh, mf, mh) + 2
     fact = np.ones(top + 1)
     for s in range(1, top + 1):
@@ -256,28 +266,34 @@ def _translate(targets, sources, coef, smax, offsets, S, C, fA, hbase, hshift, m
     for k in range(fA.shape[0]):
         for n in range(1, nf):
             fs[k, n] = fA[k, n] / fact[n - 1]
-    h = np.empty(nh, dtype=np.complex128)
-    T = np.empty(top + 1, dtype=np.complex128)
-    for i in range(npairs):
-        j = targets[i]
-        k = sources[i]
-        o = offsets[i]
-        sm = smax[i]
-        c = coef[i]
-        for s in range(1, sm + 1):
-            T[s] = S[o + s - 1] * fact[s - 1]
-        for n in range(1, min(nh, sm + 1)):  # only orders n < sm reach the target
-            h[n] = (hbase[k, n] + c * hshift[k, n]) / fact[n - 1]
-        for m in range(min(mf, sm)):
-            acc = 0.0 + 0.0j
-            for n in range(1, min(nf, sm - m + 1)):
-                acc += T[n + m] * fs[k, n]
-            alpha[j, m] += (acc if m % 2 == 0 else -acc) / fact[m]
-        for m in range(min(mh, sm)):
-            acc = 0.0 + 0.0j
-            for n in range(1, min(nh, sm - m + 1)):
-                acc += T[n + m] * h[n]
-            gamma[j, m] += (acc if m % 2 == 0 else -acc) / fact[m]
+    for ch in numba.prange(CHUNKS):
+        h = np.empty(nh, dtype=np.complex128)
+        T = np.empty(top + 1, dtype=np.complex128)
+        a_loc = acc_a[ch]
+        g_loc = acc_g[ch]
+        for i in range(ch * size, min(npairs, (ch + 1) * size)):
+            j = targets[i]
+            k = sources[i]
+            o = offsets[i]
+            sm = smax[i]
+            c = coef[i]
+            for s in range(1, sm + 1):
+                T[s] = S[o + s - 1] * fact[s - 1]
+            for n in range(1, min(nh, sm + 1)):  # only orders n < sm reach the target
+                h[n] = (hbase[k, n] + c * hshift[k, n]) / fact[n - 1]
+            for m in range(min(mf, sm)):
+                acc = 0.0 + 0.0j
+                for n in range(1, min(nf, sm - m + 1)):
+                    acc += T[n + m] * fs[k, n]
+                a_loc[j, m] += (acc if m % 2 == 0 else -acc) / fact[m]
+            for m in range(min(mh, sm)):
+                acc = 0.0 + 0.0j
+                for n in range(1, min(nh, sm - m + 1)):
+                    acc += T[n + m] * h[n]
+                g_loc[j, m] += (acc if m % 2 == 0 else -acc) / fact[m]
+    for ch in range(CHUNKS):
+        alpha += acc_a[ch]
+        gamma += acc_g[ch]
 
 
 @numba.njit(cache=True)
