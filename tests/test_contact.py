@@ -348,6 +348,20 @@ def test_a_chain_of_contacts_across_the_periodic_box_moves_as_one():
     assert np.abs(V[:, 0] - v[:, 0].mean()).max() <= 1e-12 and np.abs(V[:, 1] - v[:, 1]).max() <= 1e-12
 
 
+def _stored_qp(name: str):
+    """The projection QP stored in ``tests/reference/name`` (positions, radius, velocities, dt, h)
+    solved by Newton: its gaps, the unprojected and projected velocities, the multipliers and
+    the KKT residuals."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / name)
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps)
+    assert V is not None
+    return gaps, Vs, V, lam, kkt_residuals(Vs, gaps, V, lam)
+
+
 def test_the_newton_projection_ends_on_a_jammed_2000_disk_packing():
     """Step 3 of ``benchmarks/contacts.py``'s 2,000 disks at 60 % (compression placement, seed 0):
     3,124 active gaps on 4,000 unknowns, and a nearly self-balanced loop of contacts on which the
@@ -356,14 +370,8 @@ def test_the_newton_projection_ends_on_a_jammed_2000_disk_packing():
     With the updates extrapolated it ends, to the KKT tolerances of
     ``test_newton_projection_meets_its_kkt_conditions_on_dense_configurations``, and equals
     OSQP's polished projection (measured 2.7e-14 of the largest speed; 1e-10 as there)."""
-    from pathlib import Path
-
-    d = np.load(Path(__file__).parent / "reference" / "contact_qp_jammed_2000.npz")
-    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
-    Vs = d["v"].ravel()
-    V, lam, _ = project_newton(Vs, gaps)
-    assert V is not None and int((lam > 0).sum()) > 3000
-    k = kkt_residuals(Vs, gaps, V, lam)
+    gaps, Vs, V, lam, k = _stored_qp("contact_qp_jammed_2000.npz")
+    assert int((lam > 0).sum()) > 3000
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-13
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
     Vo, _, _ = project_osqp(Vs, gaps)
@@ -434,14 +442,7 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     the remaining outer iterations, extrapolation or not; OSQP itself ends at primal 7.8e-12 after
     50,950 iterations.  The Newton method stops there (``stalled_tol`` 1e-9) instead of falling
     back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
-    from pathlib import Path
-
-    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_300_stall.npz")
-    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
-    Vs = d["v"].ravel()
-    V, lam, _ = project_newton(Vs, gaps)
-    assert V is not None
-    k = kkt_residuals(Vs, gaps, V, lam)
+    gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_300_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
     Vo, _, _ = project_osqp(Vs, gaps)
@@ -454,13 +455,6 @@ def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
     3.7e-17).  The Newton method stops at ``stalled_tol`` = 1e-9, a gap short of the margin by
     at most 1e-9 (1 + max|b|) dt = 3e-11 box units here, against h = 2.0e-3; its V is 5.5e-9 of
     the largest speed from OSQP's (measured; not repeated here for OSQP's cost)."""
-    from pathlib import Path
-
-    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_2000_stall.npz")
-    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
-    Vs = d["v"].ravel()
-    V, lam, _ = project_newton(Vs, gaps)
-    assert V is not None
-    k = kkt_residuals(Vs, gaps, V, lam)
+    gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_2000_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
