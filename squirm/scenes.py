@@ -315,12 +315,13 @@ def single(c: Common, position: tuple[float, float] | None = None, theta: float 
     return Scene("single", box, P, c, {"boundary": boundary, "theta0": theta, "position0": list(pos)})
 
 
-def _checked(box: Box, x, theta, c: Common, option: str, alpha: float | None = None) -> Particles:
-    """Squirmers of ``c`` (radius, alpha, beta) at ``x``, their gaps checked against the margin."""
+def _checked(box: Box, x, theta, c: Common, option: str, alpha: float | None = None, source: str = "") -> Particles:
+    """Squirmers of ``c`` (radius, alpha, beta) at ``x``, their gaps checked against the margin;
+    ``source``, the file they were read from, heads the message of a refusal."""
     try:
         check_configuration(box, np.asarray(x, dtype=float).reshape(-1, 2), c.radius, c.margin)
     except PlacementError as e:
-        raise InputError(option, str(e)) from None
+        raise InputError(option, f"{source}: {e}" if source else str(e)) from None
     return Particles(x, theta, c.alpha if alpha is None else alpha, c.radius, beta=c.beta)
 
 
@@ -359,7 +360,7 @@ def _many(c: Common, box: Box, n, fraction, init, passive: bool, n_min: int) -> 
             x, theta = read_init(init)
         except PlacementError as e:
             raise InputError("--init", str(e)) from None
-        return _checked(box, x, theta, c, "--init", alpha)
+        return _checked(box, x, theta, c, "--init", alpha, source=str(init))
     if n is None and fraction is None:
         raise InputError("--n", "give --n N or --fraction F" + (" (--n 0: the empty channel)" if n_min == 0 else ""))
     if n is not None and fraction is not None:
