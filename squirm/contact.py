@@ -377,6 +377,9 @@ def project_uzawa(Vs: np.ndarray, gaps: Gaps, tol: float = 1e-13, max_iter: int 
     return V, lam, max_iter
 
 
+WIDENINGS = 10  # searches of the gaps, each twice as far as the projected speeds reach, at most
+
+
 @dataclass
 class Contacts:
     """The projection operation the stepper applies after each fluid solve.
@@ -400,7 +403,7 @@ class Contacts:
         t0 = time.perf_counter()
         Vs = v.reshape(-1)
         speed = float(np.linalg.norm(v, axis=1).max()) if len(v) else 0.0
-        while True:  # the gaps of speeds up to 2 speed; widened where the projection is faster
+        for _ in range(WIDENINGS):  # the gaps of speeds up to 2 speed; widened where the projection is faster
             gaps = near_gaps(box, particles.x, particles.R, v, dt, self.h, vmax=speed)
             if len(gaps.b) == 0 or np.all(gaps.G @ Vs >= gaps.b):
                 self.skipped += 1
@@ -417,7 +420,7 @@ class Contacts:
             if V is None:  # osqp, or where the Newton method did not end
                 V, lam, it = project_osqp(Vs, gaps, self._warm if self.solver == "osqp" else None)
             speed_new = float(np.linalg.norm(V.reshape(-1, 2), axis=1).max())
-            if speed_new <= 2.0 * speed:
+            if not speed_new > 2.0 * speed:  # a non-finite speed ends it too (the stepper reports it)
                 break
             speed = speed_new
         self.calls += 1

@@ -51,6 +51,17 @@ class Box:
         per = np.array(self.periodic)
         return cKDTree(np.where(per, np.mod(x, L), x + L), boxsize=np.where(per, L, 3.0 * L))
 
+    def min_gap(self, x: np.ndarray, R: float) -> float:
+        """Smallest gap of disks of radius ``R`` at ``x``: between two disks (minimum image, each
+        disk's nearest neighbour from ``kdtree``) or to a wall; ``inf`` if there is none."""
+        wg = self.wall_gaps(x, R)
+        g = float(wg.min()) if wg.size else np.inf
+        if len(x) > 1:
+            tree = self.kdtree(x)
+            d, _ = tree.query(tree.data, k=2)
+            g = min(g, float(d[:, 1].min()) - 2 * R)
+        return g
+
     def minimum_image(self, d: np.ndarray) -> np.ndarray:
         """Separation vectors ``d`` reduced to the minimum image."""
         L = self.lengths

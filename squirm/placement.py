@@ -52,7 +52,7 @@ def _shaken(box: Box, x: np.ndarray, r: float, h: float, X: np.ndarray) -> np.nd
             return None
         X = V.reshape(-1, 2)
     xn, _ = box.wrap(x + X)
-    return xn if _min_gap(box, xn, r) >= h else None
+    return xn if box.min_gap(xn, r) >= h else None
 
 
 def compressed_placement(box: Box, n: int, R: float, h: float, rng: np.random.Generator,
@@ -135,18 +135,6 @@ def place(box: Box, n: int, R: float, h: float, rng: np.random.Generator) -> np.
     reached = n * np.pi * r**2 / box.area
     raise PlacementError(f"area fraction {target:.3f} cannot be placed with gaps >= h = {h:.3g}: the compression "
                          f"jammed at {reached:.3f} and no triangular lattice of {n} sites fits; ask for fewer")
-
-
-def _min_gap(box: Box, x: np.ndarray, R: float) -> float:
-    """Smallest pair (minimum image) or wall gap of disks of radius ``R`` at ``x``."""
-    wg = box.wall_gaps(x, R)
-    g = float(wg.min()) if wg.size else np.inf
-    tree = box.kdtree(x)
-    pairs = tree.query_pairs(4 * R, output_type="ndarray")
-    if len(pairs):
-        d = box.minimum_image(x[pairs[:, 1]] - x[pairs[:, 0]])
-        g = min(g, float(np.hypot(d[:, 0], d[:, 1]).min() - 2 * R))
-    return g
 
 
 def read_init(path: str | Path) -> tuple[np.ndarray, np.ndarray]:

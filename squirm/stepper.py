@@ -53,17 +53,7 @@ class StepRecord:
 
 def min_gap(box: Box, particles: Particles) -> float:
     """Smallest particle-particle (minimum image) or particle-wall gap; ``inf`` if none."""
-    x, R = particles.x, particles.R
-    gaps = [np.inf]
-    wg = box.wall_gaps(x, R)
-    if wg.size:
-        gaps.append(float(wg.min()))
-    n = len(x)
-    if n > 1:
-        i, j = np.triu_indices(n, 1)
-        d = box.minimum_image(x[j] - x[i])
-        gaps.append(float(np.sqrt((d**2).sum(-1)).min() - 2 * R))
-    return float(min(gaps))
+    return box.min_gap(particles.x, particles.R)
 
 
 def speed_bound(box: Box, particles: Particles, factor: float = 100.0) -> float:

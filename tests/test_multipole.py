@@ -342,3 +342,40 @@ def test_the_terms_rule_holds_for_strong_pushers_at_a_small_gap():
     ref.gmres_tol = 1e-13
     r = ref.solve(P)
     assert np.abs(s.v - r.v).max() / 0.5 < 1e-4 and R * np.abs(s.omega - r.omega).max() / 0.5 < 1e-4
+
+
+@pytest.mark.parametrize("L", [None, 1.0])
+def test_the_translation_kernel_at_the_largest_orders(L):
+    """``translate._translate`` against the binomial sums written out, at p = 96 (orders to
+    2p + 2 = 194, past 171! where unscaled factorials overflow), free space and x-periodic."""
+    from squirm.multipole.translate import _translate, all_pairs, binomials
+
+    rng = np.random.default_rng(3)
+    R, p = 0.05, 96
+    z = np.array([0.3 + 0.4j, 0.42 + 0.41j, 0.6 + 0.7j])
+    pt = all_pairs(z, R, p, 1e-16, L)
+    n = len(z)
+    A = np.zeros((n, p + 1), complex)
+    A[:, 1:] = (rng.standard_normal((n, p)) + 1j * rng.standard_normal((n, p))) * 0.5 ** np.arange(1, p + 1)
+    hb = np.zeros((n, p + 3), complex)
+    hb[:, 1:] = (rng.standard_normal((n, p + 2)) + 1j * rng.standard_normal((n, p + 2))) * 0.5 ** np.arange(1, p + 3)
+    hs = np.zeros_like(hb)
+    hs[:, 2:] = rng.standard_normal((n, p + 1)) * 0.5 ** np.arange(2, p + 3)
+    mf, mh = p + 3, p + 1
+    al, ga = np.zeros((n, mf), complex), np.zeros((n, mh), complex)
+    _translate(pt.targets, pt.sources, pt.coef, pt.smax, pt.offsets, pt.S, pt.C, A, hb, hs, mf, mh, al, ga)
+    C = binomials(2 * p + 4)
+    ra, rg = np.zeros_like(al), np.zeros_like(ga)
+    for i in range(len(pt.targets)):
+        j, k, o, sm, c = pt.targets[i], pt.sources[i], pt.offsets[i], pt.smax[i], pt.coef[i]
+        S = pt.S[o: o + sm]
+        h = hb[k] + c * hs[k]
+        for m in range(min(mf, sm)):
+            nA = np.arange(1, min(p + 1, sm - m + 1))
+            ra[j, m] += (-1) ** m * (C[nA + m - 1, m] * S[nA + m - 1] * A[k, nA]).sum()
+        for m in range(min(mh, sm)):
+            nH = np.arange(1, min(p + 3, sm - m + 1))
+            rg[j, m] += (-1) ** m * (C[nH + m - 1, m] * S[nH + m - 1] * h[nH]).sum()
+    assert np.all(np.isfinite(al)) and np.all(np.isfinite(ga))
+    assert np.abs(al - ra).max() <= 1e-12 * np.abs(ra).max()
+    assert np.abs(ga - rg).max() <= 1e-12 * np.abs(rg).max()

@@ -73,3 +73,20 @@ def test_absurd_speed_stops_the_run():
     sim = Simulation(BOX, Particles([[5.5, 5.2]], 0.3, 1.0, 0.1), Fast(), 0.01)
     with pytest.raises(DivergenceError, match="bound"):
         sim.step()
+
+
+@pytest.mark.parametrize("periodic", [(True, True), (True, False), (False, False)])
+def test_min_gap_is_the_every_pair_minimum(periodic):
+    """``Box.min_gap`` (each disk's nearest neighbour from the k-d tree) equals the minimum over
+    every pair (minimum image) and every wall, to round-off."""
+    from squirm.geometry import Box
+
+    rng = np.random.default_rng(0)
+    b = Box(1.0, 1.0, periodic)
+    for _ in range(20):
+        x, R = rng.uniform(0.02, 0.98, (30, 2)), 0.01
+        i, j = np.triu_indices(30, 1)
+        d = b.minimum_image(x[j] - x[i])
+        wg = b.wall_gaps(x, R)
+        ref = min(np.sqrt((d**2).sum(-1)).min() - 2 * R, wg.min() if wg.size else np.inf)
+        assert abs(b.min_gap(x, R) - ref) < 1e-14

@@ -44,10 +44,11 @@ FAR_FIELDS = ("auto", "direct", "tree")
 
 def uses_tree(far_field: str, n: int) -> bool:
     """Whether ``far_field`` (``"direct"``: every pair; ``"tree"``: ``squirm.multipole.tree``;
-    ``"auto"``: the tree from ``TREE_MIN_N`` disks) means the tree for ``n`` disks."""
+    ``"auto"``: the tree from ``TREE_MIN_N`` disks) means the tree for ``n`` disks (never for
+    fewer than two: there is no far field)."""
     if far_field not in FAR_FIELDS:
         raise ValueError(f"far_field must be one of {FAR_FIELDS}, got {far_field!r}")
-    return far_field == "tree" or (far_field == "auto" and n >= TREE_MIN_N)
+    return n > 1 and (far_field == "tree" or (far_field == "auto" and n >= TREE_MIN_N))
 
 
 @dataclass

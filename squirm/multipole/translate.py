@@ -236,7 +236,10 @@ def all_pairs(z: np.ndarray, R: float, p: int, eps: float, L: float | None, H: f
     return PairTable(tj, sk, d[keep], own[keep], R, 2 * p + 2, eps, L)
 
 
-CHUNKS = 8  # pair blocks summed separately then in order: the result is the same at any thread count
+# pair blocks summed separately then in order: the result is the same at any thread count; numba's
+# parallel lowering also compiles these loops 2.8x faster than a plain loop at one thread
+# (research/multipole/speed)
+CHUNKS = 8
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
@@ -247,11 +250,12 @@ def _translate(targets, sources, coef, smax, offsets, S, C, fA, hbase, hshift, m
         gamma[j, m] += (-1)^m sum_n C(n+m-1, m) S_{n+m} (hbase[k, n] + coef_i hshift[k, n])  (m < mh)
 
     (column 0 of the coefficient arrays is unused).  With ``C(n+m-1, m) = (n+m-1)!/(m! (n-1)!)``
-    each sum is a Hankel product ``(1/m!) sum_n T_{n+m} c_n/(n-1)!``, ``T_s = (s-1)! S_s``.  The
-    pairs are cut into ``CHUNKS`` blocks, each summed into its own array (in parallel), and the
-    blocks are added in order, so the result does not depend on the number of threads (numba's
-    parallel lowering also compiles the loop several times faster than a plain serial loop at one
-    thread: research/multipole/speed).  ``C`` is unused (kept for the callers' signature)."""
+    each sum is a Hankel product ``(1/m!) sum_n T_{n+m} c_n/(n-1)!``, ``T_s = (s-1)! S_s``, with
+    every factorial scaled as ``k!/G^k`` (the powers of ``G`` cancel in the binomial), ``G`` chosen
+    so that ``k!/G^k`` stays within about ``e^{-G}`` and 1 up to the largest order: unscaled,
+    ``171!`` overflows, which p = 77 and more reach.  The pairs are cut into ``CHUNKS`` blocks,
+    each summed into its own array (in parallel), and the blocks are added in order, so the result
+    does not depend on the number of threads.  ``C`` is unused (kept for the callers' signature)."""
     nf = fA.shape[1]
     nh = hbase.shape[1]
     npairs = len(targets)
@@ -259,9 +263,10 @@ def _translate(targets, sources, coef, smax, offsets, S, C, fA, hbase, hshift, m
     acc_a = np.zeros((CHUNKS, alpha.shape[0], alpha.shape[1]), dtype=np.complex128)
     acc_g = np.zeros((CHUNKS, gamma.shape[0], gamma.shape[1]), dtype=np.complex128)
     top = (smax.max() if npairs else 1) + max(nf, nh, mf, mh) + 2
+    G = max(1.0, top / np.e)  # Stirling: top!/G^top ~ sqrt(2 pi top)
     fact = np.ones(top + 1)
     for s in range(1, top + 1):
-        fact[s] = fact[s - 1] * s
+        fact[s] = fact[s - 1] * (s / G)
     fs = np.zeros_like(fA)
     for k in range(fA.shape[0]):
         for n in range(1, nf):
