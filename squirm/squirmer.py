@@ -99,11 +99,13 @@ def exact_exterior(x, centre, theta, alpha, R, beta=0.0):
     return np.stack([ur * np.cos(phi) - up * np.sin(phi), ur * np.sin(phi) + up * np.cos(phi)], axis=-1)
 
 
-# Speeds of one squirmer (alpha = 1) in the unit box, from body-fitted conforming
-# FEM converged to 1e-8 (docs/physics.md#exact-values): biperiodic with the zero-mean-velocity gauge,
-# and the closed box with no-slip walls.  Keyed by radius.
+# Speeds of one squirmer (alpha = 1) in the unit box (docs/physics.md#exact-values): biperiodic with
+# the zero-mean-velocity gauge, from the multipole series (the same at p = 8, 12, 20; body-fitted
+# conforming FEM, converged to 1e-8, agrees in its six digits), so the multipole rows of
+# `squirm convergence --case single` show its convergence in p, not an independent check; and
+# the closed box with no-slip walls, from the FEM.  Keyed by radius.
 EXACT_SPEED_UNIT_BOX = {
-    "periodic": {0.015: 0.499646571, 0.05: 0.496072643, 0.1: 0.484269508},  # the multipole series
+    "periodic": {0.015: 0.499646571, 0.05: 0.496072643, 0.1: 0.484269508},
     "walls": {0.015: 0.499203, 0.05: 0.491214, 0.1: 0.465768},
 }
 

@@ -454,7 +454,12 @@ def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
     6th outer iteration on, and the step fell back to OSQP (23,925 iterations, 19 s of CPU, to
     3.7e-17).  The Newton method stops at ``stalled_tol`` = 1e-9, a gap short of the margin by
     at most 1e-9 (1 + max|b|) dt = 3e-11 box units here, against h = 2.0e-3; its V is 5.5e-9 of
-    the largest speed from OSQP's (measured; not repeated here for OSQP's cost)."""
+    the largest speed from OSQP's (stored in the file as ``V_osqp``, not solved again for its
+    cost): held to 1e-8, twice what was measured."""
+    from pathlib import Path
+
     gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_2000_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
+    Vo = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_2000_stall.npz")["V_osqp"]
+    assert np.abs(V - Vo).max() <= 1e-8 * np.abs(Vo).max()

@@ -45,7 +45,8 @@ class FEMMethod:
         return {}
 
     def check(self, particles) -> None:
-        """Nothing: the grid's resolution was checked when the scene was (``--grid auto``)."""
+        """Nothing: a grid's resolution is checked with the scene (``--grid auto`` chooses it; a
+        given grid too coarse for its disks is warned about), not per configuration."""
 
     def finish(self, solution):
         """``solution`` with what every method reports beside the disks' motion: ``eta_app`` in a

@@ -46,6 +46,7 @@ class MultipoleSolution:
     a1: np.ndarray
     iterations: int
     timings: dict = field(default_factory=dict)
+    far_field: str = "direct"  # how the disks reached each other: "direct" (every pair) or "tree"
     # what velocity_at needs: centres, the series, R, the box they were solved in, the background shear
     coefficients: tuple = field(default=None, repr=False)
     eta_walls: tuple[float, float] | None = None  # each plate's own eta: not separated by the series
@@ -203,7 +204,7 @@ class MultipoleMethod:
         timings["solve"] = time.perf_counter() - t0
         return MultipoleSolution(v=np.stack([s.V.real, s.V.imag], axis=1), omega=s.Omega, eta_app=eta,
                                  residual=s.residual, p=p, constraint_error=s.bc_residual, a1=s.a1,
-                                 iterations=s.iterations, timings=timings,
+                                 iterations=s.iterations, timings=timings, far_field=s.far_field,
                                  coefficients=(z, s.A, s.B, P.R, self.box, self.shear))
 
     @property
@@ -223,9 +224,11 @@ class MultipoleMethod:
         return {"multipole_tol": self.tol}
 
     def observables(self, solution: MultipoleSolution) -> dict[str, float]:
-        """The terms per series ``p`` of the step (chosen from ``tol`` at its nearest gap) and
-        GMRES's iterations; the per-disk bound is the common ``constraint_error``."""
-        return {"series_terms": solution.p, "gmres_iterations": solution.iterations}
+        """The terms per series ``p`` of the step (chosen from ``tol`` at its nearest gap), GMRES's
+        iterations and whether the far field was the tree (1) or every pair (0); the per-disk
+        bound is the common ``constraint_error``."""
+        return {"series_terms": solution.p, "gmres_iterations": solution.iterations,
+                "tree_far_field": float(solution.far_field == "tree")}
 
     def fields(self, solution: MultipoleSolution) -> dict[str, np.ndarray]:
         """The velocity at the nodes of ``mesh`` (``MultipoleSolution.velocity_at``)."""

@@ -316,6 +316,10 @@ def check_study(case: str, methods: str, grids: str, eps: str, radius: float, dt
     ts = parse_list(tols, "--tols", positive=True)
     if any(t >= 1 for t in ts):
         raise InputError("--tols", f"each must be below 1 (got {tols!r})")
+    if dts is None and any(m in MESH_FREE for m in ms):  # before any solve: the case's gaps at each tol
+        cs = CASES[case]
+        for t in [*ts, REFERENCE_TOL]:
+            build_method(cs.box, Common(radius=radius, method="multipole", tol=t)).check(cs.particles(radius))
     with warnings.catch_warnings():  # coarse grids are the point of a convergence study
         warnings.simplefilter("ignore")
         for g in gs:
