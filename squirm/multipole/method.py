@@ -224,11 +224,12 @@ class MultipoleMethod:
         return {"multipole_tol": self.tol}
 
     def observables(self, solution: MultipoleSolution) -> dict[str, float]:
-        """The terms per series ``p`` of the step (chosen from ``tol`` at its nearest gap), GMRES's
-        iterations and whether the far field was the tree (1) or every pair (0); the per-disk
-        bound is the common ``constraint_error``."""
-        return {"series_terms": solution.p, "gmres_iterations": solution.iterations,
-                "tree_far_field": float(solution.far_field == "tree")}
+        """The terms per series ``p`` of the step (chosen from ``tol`` at its nearest gap) and
+        GMRES's iterations; the per-disk bound is the common ``constraint_error``.  (Whether the far
+        field was the tree is ``solution.far_field``; not recorded per step: a run file does not
+        take an observable its first steps did not write, so a new one would stop every resume of
+        an earlier run.)"""
+        return {"series_terms": solution.p, "gmres_iterations": solution.iterations}
 
     def fields(self, solution: MultipoleSolution) -> dict[str, np.ndarray]:
         """The velocity at the nodes of ``mesh`` (``MultipoleSolution.velocity_at``)."""
