@@ -12,8 +12,10 @@ none, the QP is not called.  Rotations are not projected (frictionless).
 
 Solvers (``SOLVERS``, the first the default):
 
-* ``newton``: the augmented Lagrangian method with a semismooth Newton inner solve, each
-  Newton matrix ``I + rho G_A^T G_A`` (``A`` the gaps active in the penalty) factorised sparse
+* ``newton``: projected Gauss-Seidel sweeps on the dual for a start, then active-set steps on
+  the dual; where those do not end, the augmented Lagrangian method with a semismooth Newton
+  inner solve, each Newton matrix ``I + rho G_A^T G_A`` (``A`` the gaps active in the penalty)
+  factorised sparse, finished by the active-set steps once its residuals are small
   (``project_newton``);
 * ``osqp``: OSQP (ADMM to 1e-9 then polishing, so that the constraints hold to round-off; warm
   start from the previous step's multipliers of the same gaps, and a cold start where that fails);
@@ -27,12 +29,15 @@ import functools
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
 from .geometry import Box, Particles
 
 SOLVERS = ("newton", "osqp", "uzawa")
+SWEEP_BAND = 2.0  # the start's sweeps see the gaps whose slack at V* is within twice the working set's window
+NEAR = 0.2  # a Newton matrix's pattern, when made, takes the gaps within 0.2 windows of entering A too
 
 
 @dataclass
@@ -233,18 +238,202 @@ def _line_search(Vd: float, dd: float, r: np.ndarray, q: np.ndarray, rho: float)
     return float(-aj / cj)
 
 
-def _factor(H: sp.spmatrix):
-    """Sparse LU of the symmetric positive definite ``H`` (symmetric mode, no pivoting)."""
-    from scipy.sparse.linalg import splu
+@numba.njit(cache=True)
+def _gram_pattern(indptr, indices, data, rows, n):  # pragma: no cover - compiled
+    """The upper triangle of ``I + sum_t w_t B_{k_t}^T B_{k_t}`` (``B_k`` row ``k`` of the CSR
+    ``B``, ``n`` columns, ``k_t = rows[t]``) as a pattern and a linear map of the weights ``w``:
+    the CSC arrays ``indptr, indices`` (sorted), the positions of the diagonal, and the map in COO
+    form, entry ``(pos, t, B_ki B_kj)`` for each product that lands at ``pos = (i, j)``, ``i <= j``
+    (Gustavson's product, one column at a time)."""
+    count = np.zeros(n + 1, np.int64)
+    for k in rows:
+        for p in range(indptr[k], indptr[k + 1]):
+            count[indices[p] + 1] += 1
+    start = np.cumsum(count)
+    col_t = np.empty(start[n], np.int64)
+    col_v = np.empty(start[n])
+    fill = start[:n].copy()
+    bound = 0
+    for t in range(len(rows)):
+        k = rows[t]
+        m = indptr[k + 1] - indptr[k]
+        for p in range(indptr[k], indptr[k + 1]):
+            j = indices[p]
+            col_t[fill[j]] = t
+            col_v[fill[j]] = data[p]
+            fill[j] += 1
+            bound += m
+    out_ptr = np.zeros(n + 1, np.int64)
+    out_idx = np.empty(bound + n, np.int64)
+    p_pos = np.empty(bound, np.int64)
+    p_t = np.empty(bound, np.int64)
+    p_val = np.empty(bound)
+    mark = np.full(n, -1, np.int64)
+    where = np.zeros(n, np.int64)
+    nnz, c = 0, 0
+    for j in range(n):
+        first = nnz
+        mark[j] = j
+        out_idx[nnz] = j
+        nnz += 1
+        for q in range(start[j], start[j + 1]):
+            k = rows[col_t[q]]
+            for p in range(indptr[k], indptr[k + 1]):
+                i = indices[p]
+                if i <= j and mark[i] != j:
+                    mark[i] = j
+                    out_idx[nnz] = i
+                    nnz += 1
+        out_idx[first:nnz] = np.sort(out_idx[first:nnz])
+        for u in range(first, nnz):
+            where[out_idx[u]] = u
+        for q in range(start[j], start[j + 1]):
+            t = col_t[q]
+            k = rows[t]
+            for p in range(indptr[k], indptr[k + 1]):
+                i = indices[p]
+                if i <= j:
+                    p_pos[c] = where[i]
+                    p_t[c] = t
+                    p_val[c] = col_v[q] * data[p]
+                    c += 1
+        out_ptr[j + 1] = nnz
+    return out_ptr, out_idx[:nnz], out_ptr[1:] - 1, p_pos[:c], p_t[:c], p_val[:c]
 
-    return splu(H.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+class _Gram:
+    """``shift I + scale B_A^T B_A`` for subsets ``A`` of a set ``S`` of rows of the CSR ``B``
+    (the Newton matrix ``I + rho G_A^T G_A`` with ``B = G``; ``G_A G_A^T + delta I`` with
+    ``B = G_A^T``), factorised by QDLDL (``LDL^T``, AMD order).  The pattern of ``I + B_S^T B_S``
+    is ordered and analysed once; a subset of ``S`` then refactorises numerically only, its rows
+    outside ``A`` entering with weight 0.  A row outside ``S`` joins ``S``, and the pattern is
+    made again."""
+
+    def __init__(self, B: sp.csr_matrix):
+        self.B, self.S, self.lu = B, None, None
+        self.slot = np.full(B.shape[0], -1)
+
+    def factor(self, A: np.ndarray, shift: float, scale: float, near: np.ndarray | None = None):
+        """The factorisation of ``shift I + scale B_A^T B_A``; ``.solve(r)`` solves with it.  Where
+        the pattern is made again, the rows ``near`` (likely to join ``A`` soon) join ``S`` too."""
+        import qdldl
+
+        if self.S is None or np.any(self.slot[A] < 0):
+            new = A if near is None else np.union1d(A, near)
+            self.S = new if self.S is None else np.union1d(self.S, new)
+            self.slot[self.S] = np.arange(len(self.S))
+            n = self.B.shape[1]
+            indptr, indices, self.diag, pos, t, val = _gram_pattern(
+                self.B.indptr, self.B.indices, self.B.data, self.S.astype(np.int64), n)
+            self.P = sp.csr_matrix((val, (pos, t)), shape=(len(indices), len(self.S)))
+            self.U = sp.csc_matrix((self._values(A, shift, scale), indices, indptr), shape=(n, n))
+            self.lu = qdldl.Solver(self.U, upper=True)
+        else:
+            self.U.data[:] = self._values(A, shift, scale)
+            self.lu.update(self.U, upper=True)
+        return self.lu
+
+    def _values(self, A, shift, scale):
+        w = np.zeros(len(self.S))
+        w[self.slot[A]] = scale
+        data = self.P @ w
+        data[self.diag] += shift
+        return data
+
+
+@numba.njit(cache=True)
+def _gauss_seidel(indptr, indices, data, b, rows, V, lam, sweeps):  # pragma: no cover - compiled
+    """``sweeps`` projected Gauss-Seidel sweeps on the dual of the projection over the gaps
+    ``rows`` (in that order), in place: for each gap ``k`` the exact minimiser of the dual in
+    ``lam_k >= 0`` with the others held,
+
+        lam_k <- max(0, lam_k + (b_k - G_k V) / |G_k|^2),    V <- V + G_k^T (its change),
+
+    so that ``V = V* + G^T lam`` throughout (``G`` in CSR arrays)."""
+    for _ in range(sweeps):
+        for k in rows:
+            gv, gg = 0.0, 0.0
+            for p in range(indptr[k], indptr[k + 1]):
+                gv += data[p] * V[indices[p]]
+                gg += data[p] * data[p]
+            new = max(0.0, lam[k] + (b[k] - gv) / gg)
+            dl = new - lam[k]
+            if dl != 0.0:
+                lam[k] = new
+                for p in range(indptr[k], indptr[k + 1]):
+                    V[indices[p]] += data[p] * dl
+
+
+def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarray, max_iter: int, tol: float,
+                delta: float = 1e-12, budget: int = 1):
+    """Primal-dual active-set steps on the dual (semismooth Newton on ``min(lam, G V - b) = 0``):
+    from ``A = {lam0 > 0} u {G V(lam0) < b}``, solve the projection onto ``G_A V = b_A``,
+
+        (G_A G_A^T) lam_A = b_A - G_A V*,    V = V* + G_A^T lam_A,
+
+    then ``A <- {k in A: lam_k > 0} u {k not in A: G_k V < b_k}``, until no multiplier is negative
+    and no gap violated.  ``G_A G_A^T`` is singular where the active gaps hold a self-balanced
+    loop of forces: it is factorised with ``delta (1 + max diag)`` added and the solve refined
+    three times (the proximal iteration, which leaves the loop's component as it is); the loop's
+    multipliers then come out large and of both signs, and the next steps drop the gaps of the loop
+    that do not hold.  Quadratic near the solution, it can diverge from far away, so it stops
+    (returns None) once the count of wrong signs (negative multipliers, violated gaps) has failed to
+    fall below its smallest so far ``budget`` times (the rule of Kim and Park's block principal
+    pivoting), where ``A`` would exceed the ``2N`` rank of ``G``, or after ``max_iter`` steps; its
+    result is returned only where every KKT residual (``kkt_residuals``) is ``<= tol``.  Returns
+    ``(V, lam)`` or None, and the factorisations made."""
+    lam0 = np.asarray(lam0, float)
+    V = Vs + G.T @ lam0 if lam0.any() else Vs
+    w = G @ V - b
+    inA = (lam0 > 0) | (w < 0)
+    wrong, made = np.inf, 0
+    for _ in range(max_iter):
+        A = np.flatnonzero(inA)
+        if len(A) > len(Vs):
+            break
+        if not len(A):  # nothing violated: V* itself
+            return (Vs.copy(), np.zeros(len(b))), made
+        GA = G[A]
+        GAt = GA.T.tocsr()
+        d = delta * (1.0 + np.asarray(abs(GA).sum(1)).max() ** 2)  # |G_k|^2 <= (sum |G_ki|)^2
+        lu = _Gram(GAt).factor(np.arange(GAt.shape[0]), d, 1.0)
+        made += 1
+        rhs = b[A] - GA @ Vs
+        x = lu.solve(rhs)
+        for _ in range(3):
+            x = x + lu.solve(rhs - GA @ (GAt @ x))
+        lam = np.zeros(len(b))
+        lam[A] = x
+        V = Vs + GA.T @ x
+        w = G @ V - b
+        bad = np.where(inA, lam < 0, w < 0)
+        n_bad = int(bad.sum())
+        if n_bad == 0:
+            if max(kkt_residuals(Vs, Gaps(G, b, b), V, lam).values()) <= tol:
+                return (V, lam), made
+            break
+        if n_bad >= wrong:
+            budget -= 1
+            if budget <= 0:
+                break
+        wrong = min(wrong, n_bad)
+        inA = np.where(inA, lam > 0, w < 0)
+    return None, made
 
 
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
                    tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
-                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-9):
-    """``argmin 1/2 |V - V*|^2, G V >= b`` by the augmented Lagrangian method with a
-    semismooth Newton inner solve.
+                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-9, sweeps: int = 30,
+                   polish_at: float = 1e-2, active_steps: int = 3):
+    """``argmin 1/2 |V - V*|^2, G V >= b`` in three stages.
+
+    Start: ``sweeps`` projected Gauss-Seidel sweeps on the dual (``_gauss_seidel``, over the gaps
+    of the working set below), from ``lam = 0``.  Then up to ``active_steps`` active-set steps
+    (``_active_set``) from there: at small steps, where few gaps meet, these end it.  Where they
+    do not, the augmented Lagrangian method with a semismooth Newton inner solve goes on from the
+    sweeps' multipliers, and after each outer iteration whose KKT residual is at most
+    ``polish_at`` the active-set steps are tried again from its multipliers (the sweeps and the
+    Newton iterations find the active set; the active-set step solves on it exactly).
 
     Outer iteration (the method of multipliers; the proximal point method on the dual):
     ``V^{k+1} = argmin phi_k``, ``lam^{k+1} = max(0, lam^k + rho (b - G V^{k+1}))``, with
@@ -256,7 +445,8 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     that are positive, so the generalised Hessian is symmetric positive definite whatever
     the contact network) with the exact line search (``_line_search``); on a piecewise
     quadratic this ends when the active pieces repeat.  Each Newton matrix is factorised by a
-    sparse LU (``_factor``), which serves again while ``rho`` and ``A`` stay.  ``rho`` grows
+    sparse ``LDL^T`` (``_Gram``: the pattern analysed once for the active sets met), which serves
+    again while ``rho`` and ``A`` stay.  ``rho`` grows
     from ``rho0`` by ``growth`` per outer iteration up to ``rho``: a small ``rho`` first, where
     ``phi`` is nearly quadratic and Newton takes few steps, then a large one, where each
     multiplier update gains a factor ``1 + rho sigma`` (``sigma`` an eigenvalue of
@@ -274,27 +464,36 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
 
     Stops when the KKT residuals (``kkt_residuals``, all gaps) of ``(V, lam^{k+1})`` are
     ``<= tol`` (primal, dual, complementarity) and the stationarity residual, which is the inner
-    gradient, within ``max(tol, 16 eps rho)``, the round-off of ``rho (b - G V)``.  Where the
+    gradient, within ``max(tol, 16 eps rho)``, the round-off of ``rho (b - G V)`` (or, from the
+    active-set steps, every residual ``<= tol``).  Where the
     largest of the first three has not fallen tenfold in 10 outer iterations (a loop of contacts
-    the extrapolation does not resolve), it stops at ``stalled_tol`` in their place.  Starts from
-    ``lam = 0, V = V*`` (or ``lam0, V* + G^T lam0`` where given: a warm start, which
-    ``Contacts`` does not use), so the result depends on ``(V*, G, b)`` only.  Returns V, lam (every
-    gap) and the number of LU factorisations; ``None`` for V if ``max_outer`` passed first."""
+    the extrapolation does not resolve), it stops at ``stalled_tol`` in their place, and so it
+    does where ``max_outer`` passes with the last iterate within ``stalled_tol``.  Starts from
+    ``lam = 0, V = V*`` (or ``lam0, V* + G^T lam0`` where given, then without sweeps: a warm
+    start, which ``Contacts`` does not use), so the result depends on ``(V*, G, b)`` only.  Returns
+    V, lam (every gap) and the number of factorisations; ``None`` for V if ``max_outer`` passed
+    first."""
     Gf, bf = gaps.G.tocsr(), gaps.b
-    n2 = len(Vs)
-    I = sp.eye(n2, format="csc")
     s = 1.0 + np.abs(bf).max()
     band = window * max(float(np.abs(Vs).max()), np.finfo(float).tiny)
     lam_f = np.zeros(len(bf)) if lam0 is None else np.maximum(0.0, np.asarray(lam0, float))
-    V = Vs.copy() if lam0 is None else Vs + Gf.T @ lam_f
+    if lam0 is None and sweeps:
+        rows = np.flatnonzero(Gf @ Vs - bf < SWEEP_BAND * band)
+        _gauss_seidel(Gf.indptr, Gf.indices, Gf.data, bf, rows, Vs.copy(), lam_f, sweeps)
+    done, factorisations = _active_set(Vs, Gf, bf, lam_f, active_steps, tol)
+    if done:
+        return done[0], done[1], factorisations
+    V = Vs + Gf.T @ lam_f if lam_f.any() else Vs.copy()
     W = np.flatnonzero((Gf @ V - bf < band) | (lam_f > 0))
     G, b, lam = Gf[W], bf[W], lam_f[W]
     GT = G.T.tocsr()
+    newton = _Gram(G)
     rho_max = rho
     rho = rho0
-    lu, lu_key, factorisations = None, None, 0
+    lu, lu_key = None, None
     last = None  # the last multiplier update at rho_max
     best, stall = np.inf, 0  # the smallest KKT residual so far, outer iterations since it fell tenfold
+    within = None  # the last iterate within stalled_tol
     for _ in range(max_outer):
         floor = 16 * np.finfo(float).eps * rho  # the round-off of rho (b - G V) relative to |b|
         while True:
@@ -309,8 +508,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
                 A = A_new
                 key = (rho, W.tobytes(), A.tobytes())
                 if key != lu_key:  # the last factorisation serves again at the same rho and pieces
-                    GA = G[A]
-                    lu = _factor(I + rho * (GA.T @ GA))
+                    lu = newton.factor(A, 1.0, rho, np.flatnonzero(r > -NEAR * rho * band))
                     lu_key = key
                     factorisations += 1
                 d = -lu.solve(grad)
@@ -327,6 +525,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
             W = np.flatnonzero(~out | (w_f < band))
             G, b, lam = Gf[W], bf[W], lam_f[W]
             GT = G.T.tocsr()
+            newton = _Gram(G)
             lu_key = None
         lam_new = np.maximum(0.0, lam + rho * (b - GV))
         step = lam_new - lam
@@ -337,9 +536,17 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
         res = max(k["primal"], k["dual"], k["complementarity"])
         if res <= tol and k["stationarity"] <= max(tol, floor * s):
             return V, lam_f, factorisations
+        if res <= polish_at:  # tried again once the residual has fallen tenfold
+            polish_at = 0.1 * res
+            done, made = _active_set(Vs, Gf, bf, lam_f, active_steps, tol)
+            factorisations += made
+            if done:
+                return done[0], done[1], factorisations
         best, stall = (res, 0) if res <= 0.1 * best else (best, stall + 1)
-        if stall >= 10 and res <= stalled_tol and k["stationarity"] <= max(stalled_tol, floor * s):
-            return V, lam_f, factorisations
+        if res <= stalled_tol and k["stationarity"] <= max(stalled_tol, floor * s):
+            if stall >= 10:
+                return V, lam_f, factorisations
+            within = V, lam_f.copy()
         if rho == rho_max and last is not None and len(last) == len(step) and \
                 step @ last >= 0.99 * np.linalg.norm(step) * np.linalg.norm(last) and 0 < step @ step < last @ last:
             lam = _extrapolate(lam, step, np.linalg.norm(step) / np.linalg.norm(last))
@@ -347,6 +554,8 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
         else:
             last = step if rho == rho_max else None
         rho = min(rho * growth, rho_max)
+    if within is not None:  # max_outer passed, the last iterate within stalled_tol
+        return within[0], within[1], factorisations
     return None, lam_f, factorisations
 
 

@@ -450,16 +450,102 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
 
 
 def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
-    """Step 2 of the same benchmark's 2,000 disks: the primal residual stays at 1.5e-10 from the
-    6th outer iteration on, and the step fell back to OSQP (23,925 iterations, 19 s of CPU, to
-    3.7e-17).  The Newton method stops at ``stalled_tol`` = 1e-9, a gap short of the margin by
-    at most 1e-9 (1 + max|b|) dt = 3e-11 box units here, against h = 2.0e-3; its V is 5.5e-9 of
-    the largest speed from OSQP's (stored in the file as ``V_osqp``, not solved again for its
-    cost): held to 1e-8, twice what was measured."""
+    """Step 2 of the same benchmark's 2,000 disks: the augmented Lagrangian's primal residual
+    stays at 1.5e-10 from the 6th outer iteration on (once the step fell back to OSQP: 23,925
+    iterations, 19 s of CPU, to 3.7e-17).  The active-set step from its multipliers solves it
+    exactly: every KKT residual at most 1.5e-16 (measured), V 7e-16 of the largest speed from
+    OSQP's (stored in the file as ``V_osqp``, not solved again for its cost); held to the
+    projection's tolerance 1e-13."""
     from pathlib import Path
 
     gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_2000_stall.npz")
-    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
-    assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
+    assert max(k.values()) <= 1e-13
     Vo = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_2000_stall.npz")["V_osqp"]
-    assert np.abs(V - Vo).max() <= 1e-8 * np.abs(Vo).max()
+    assert np.abs(V - Vo).max() <= 1e-13 * np.abs(Vo).max()
+
+
+def test_max_outer_ends_a_stalled_projection_within_stalled_tol():
+    """The 300-disk lattice above, stopped by ``max_outer`` before the stall rule ends it (at the
+    9th outer iteration): from the 8th the iterate is within ``stalled_tol`` = 1e-9 (3.4e-11
+    measured) and is returned, not left to OSQP; at 7 it is not yet, and the step is left."""
+    gaps, Vs, _, _, _ = _stored_qp("contact_qp_lattice_300_stall.npz")
+    V, lam, _ = project_newton(Vs, gaps, max_outer=8)
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
+    assert project_newton(Vs, gaps, max_outer=7)[0] is None
+
+
+def _pair_rows(rng, n: int, m: int):
+    """``m`` gap rows ``e . (v_j - v_i)`` of ``n`` disks with random pairs and unit vectors."""
+    import scipy.sparse as sp
+
+    i = rng.integers(0, n, m)
+    j = (i + rng.integers(1, n, m)) % n
+    a = rng.uniform(0, 2 * np.pi, m)
+    e = np.stack([np.cos(a), np.sin(a)], 1)
+    rows = np.repeat(np.arange(m), 4)
+    cols = np.stack([2 * i, 2 * i + 1, 2 * j, 2 * j + 1], 1).ravel()
+    vals = np.concatenate([-e, e], 1).ravel()
+    return sp.csr_matrix((vals, (rows, cols)), shape=(m, 2 * n))
+
+
+def test_the_newton_matrix_and_its_factor_equal_the_dense_product():
+    """``_Gram`` against ``I + rho G_A^T G_A`` formed densely: the upper triangle it factorises,
+    and its solves, for a first active set, a subset of it (the pattern kept, rows weighted 0)
+    and a set with rows outside (the pattern made again); exact up to round-off."""
+    from squirm.contact import _Gram
+
+    rng = np.random.default_rng(5)
+    G = _pair_rows(rng, 40, 120)
+    gram = _Gram(G)
+    A1 = np.sort(rng.choice(120, 60, replace=False))
+    for A, rho, rebuilt in ((A1, 3.0, True), (A1[::2], 300.0, False), (np.arange(0, 120, 3), 1e4, True)):
+        S_before = None if gram.S is None else gram.S.copy()
+        lu = gram.factor(A, 1.0, rho)
+        H = np.eye(80) + rho * (G[A].T @ G[A]).toarray()
+        assert np.abs(gram.U.toarray() - np.triu(H)).max() <= 1e-12 * rho
+        r = rng.standard_normal(80)
+        assert np.abs(H @ lu.solve(r) - r).max() <= 1e-9 * np.abs(r).max()
+        assert rebuilt == (S_before is None or not np.array_equal(S_before, gram.S))
+
+
+def test_gauss_seidel_sweeps_keep_v_and_lower_the_dual():
+    """Each projected Gauss-Seidel sweep minimises the dual ``1/2 |G^T lam|^2 - lam . (b - G V*)``
+    exactly in one multiplier at a time: the multipliers stay >= 0, ``V = V* + G^T lam`` holds
+    throughout, and the dual never rises from one sweep to the next."""
+    from squirm.contact import _gauss_seidel
+
+    rng = np.random.default_rng(6)
+    G = _pair_rows(rng, 50, 200)
+    Vs = rng.standard_normal(100)
+    b = G @ Vs + rng.uniform(-1, 1, 200)
+    lam, V = np.zeros(200), Vs.copy()
+    dual = []
+    for _ in range(6):
+        _gauss_seidel(G.indptr, G.indices, G.data, b, np.arange(200), V, lam, 1)
+        assert lam.min() >= 0 and np.abs(V - Vs - G.T @ lam).max() <= 1e-12 * (1 + lam.max())
+        dual.append(0.5 * np.sum((G.T @ lam) ** 2) - lam @ (b - G @ Vs))
+    assert np.all(np.diff(dual) <= 1e-12 * abs(dual[0])) and dual[-1] < dual[0]
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.5])
+def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
+    """``_active_set`` from ``lam = 0`` on 300 disks at 38 %: at dt 0.02 it ends (three steps were
+    measured) with every KKT residual <= 1e-13 and OSQP's projection to 1e-10; at dt 0.5, far
+    from the solution, it gives up (None) within its steps instead of returning a wrong point."""
+    from squirm.contact import _active_set
+
+    rng = np.random.default_rng(7)
+    box, R, h = Box(), 0.02, 0.004
+    x = random_placement(box, 300, R, h, rng)
+    th = rng.uniform(0, 2 * np.pi, 300)
+    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
+    g = near_gaps(box, x, R, v, dt, h)
+    done, made = _active_set(v.ravel(), g.G.tocsr(), g.b, np.zeros(len(g.b)), 6, 1e-13)
+    if dt == 0.02:
+        V, lam = done
+        assert max(kkt_residuals(v.ravel(), g, V, lam).values()) <= 1e-13
+        Vo, _, _ = project_osqp(v.ravel(), g)
+        assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
+    else:
+        assert done is None and made <= 6

@@ -30,7 +30,7 @@ def provenance(argv: list[str] | None = None) -> dict:
 
 
 # the numerical stack whose versions decide a step's time (and, at round-off, its arithmetic)
-STACK = ("numpy", "scipy", "scikit-fem", "mkl", "pypardiso", "numba", "pymetis", "osqp", "h5py", "dask")
+STACK = ("numpy", "scipy", "scikit-fem", "mkl", "pypardiso", "numba", "pymetis", "osqp", "qdldl", "h5py", "dask")
 
 
 def package_versions(names: tuple[str, ...] = STACK) -> str:
