@@ -395,7 +395,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
             return (Vs.copy(), np.zeros(len(b))), made
         GA = G[A]
         GAt = GA.T.tocsr()
-        d = delta * (1.0 + np.asarray(abs(GA).sum(1)).max() ** 2)  # |G_k|^2 <= (sum |G_ki|)^2
+        d = delta * (1.0 + float(GA.multiply(GA).sum(1).max()))  # the largest diagonal entry, |G_k|^2
         lu = _Gram(GAt).factor(np.arange(GAt.shape[0]), d, 1.0)
         made += 1
         rhs = b[A] - GA @ Vs
@@ -409,7 +409,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         bad = np.where(inA, lam < 0, w < 0)
         n_bad = int(bad.sum())
         if n_bad == 0:
-            if max(kkt_residuals(Vs, Gaps(G, b, b), V, lam).values()) <= tol:
+            if max(kkt_residuals(Vs, Gaps(G, b, np.empty(0)), V, lam).values()) <= tol:
                 return (V, lam), made
             break
         if n_bad >= wrong:
@@ -421,6 +421,27 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     return None, made
 
 
+@functools.cache
+def _blas():
+    """The process's thread pools (``threadpoolctl``), found once."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def _one_blas_thread(f):
+    """``f`` run with one BLAS thread: its dot products then sum in one order whatever the thread
+    count, so a projection repeats bit for bit (with two, a 10,000-disk projection took another
+    path, 86 against 90 factorisations, and ended 2.6e-9 away)."""
+    @functools.wraps(f)
+    def one_thread(*args, **kwargs):
+        with _blas().limit(limits=1, user_api="blas"):
+            return f(*args, **kwargs)
+
+    return one_thread
+
+
+@_one_blas_thread
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
                    tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
                    lam0: np.ndarray | None = None, stalled_tol: float = 1e-9, sweeps: int = 30,

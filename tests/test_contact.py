@@ -549,3 +549,27 @@ def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
         assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
     else:
         assert done is None and made <= 6
+
+
+def test_the_newton_projection_runs_with_one_blas_thread():
+    """Its dot products sum in one order at any thread count (``_one_blas_thread``): inside it,
+    BLAS has one thread even where the caller set two."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import squirm.contact as contact
+
+    seen = []
+    line_search = contact._line_search
+
+    def spy(*args):
+        seen.append(max([p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"], default=1))
+        return line_search(*args)
+
+    gaps, Vs, _, _, _ = _stored_qp("contact_qp_lattice_300_stall.npz")
+    contact._line_search = spy
+    try:
+        with threadpool_limits(2, user_api="blas"):
+            project_newton(Vs, gaps)
+    finally:
+        contact._line_search = line_search
+    assert seen and max(seen) == 1
