@@ -334,6 +334,8 @@ class _Gram:
         return self.lu
 
     def _values(self, A, shift, scale):
+        """The entries of the upper triangle, ``P w + shift`` on the diagonal, ``w_t = scale`` for
+        the rows of ``A`` and 0 for the rest of ``S`` (``P`` the map of ``_gram_pattern``)."""
         w = np.zeros(len(self.S))
         w[self.slot[A]] = scale
         data = self.P @ w
@@ -383,7 +385,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     result is returned only where every KKT residual (``kkt_residuals``) is ``<= tol``.  Returns
     ``(V, lam)`` or None, and the factorisations made."""
     lam0 = np.asarray(lam0, float)
-    V = Vs + G.T @ lam0 if lam0.any() else Vs
+    V = _velocities(Vs, G, lam0)
     w = G @ V - b
     inA = (lam0 > 0) | (w < 0)
     wrong, made = np.inf, 0
@@ -391,8 +393,11 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         A = np.flatnonzero(inA)
         if len(A) > len(Vs):
             break
-        if not len(A):  # nothing violated: V* itself
-            return (Vs.copy(), np.zeros(len(b))), made
+        if not len(A):  # no gap held: V* itself, if it is feasible
+            V, lam = Vs.copy(), np.zeros(len(b))
+            if max(kkt_residuals(Vs, Gaps(G, b, np.empty(0)), V, lam).values()) <= tol:
+                return (V, lam), made
+            break
         GA = G[A]
         GAt = GA.T.tocsr()
         d = delta * (1.0 + float(GA.multiply(GA).sum(1).max()))  # the largest diagonal entry, |G_k|^2
@@ -421,9 +426,16 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     return None, made
 
 
+def _velocities(Vs: np.ndarray, G: sp.csr_matrix, lam: np.ndarray) -> np.ndarray:
+    """``V = V* + G^T lam``, the velocities of the multipliers ``lam`` (a copy of ``V*`` where all
+    are 0)."""
+    return Vs + G.T @ lam if lam.any() else Vs.copy()
+
+
 @functools.cache
 def _blas():
-    """The process's thread pools (``threadpoolctl``), found once."""
+    """The process's thread pools (``threadpoolctl``), found once: the BLAS libraries loaded then,
+    numpy's among them, whose dot products are the projection's."""
     from threadpoolctl import ThreadpoolController
 
     return ThreadpoolController()
@@ -431,8 +443,8 @@ def _blas():
 
 def _one_blas_thread(f):
     """``f`` run with one BLAS thread: its dot products then sum in one order whatever the thread
-    count, so a projection repeats bit for bit (with two, a 10,000-disk projection took another
-    path, 86 against 90 factorisations, and ended 2.6e-9 away)."""
+    count, so a projection repeats bit for bit (a threaded sum of long vectors changes the round-off,
+    and with it the path of the iteration: docs/methods.md#contacts)."""
     @functools.wraps(f)
     def one_thread(*args, **kwargs):
         with _blas().limit(limits=1, user_api="blas"):
@@ -449,7 +461,8 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     """``argmin 1/2 |V - V*|^2, G V >= b`` in three stages.
 
     Start: ``sweeps`` projected Gauss-Seidel sweeps on the dual (``_gauss_seidel``, over the gaps
-    of the working set below), from ``lam = 0``.  Then up to ``active_steps`` active-set steps
+    whose slack at ``V*`` is within ``SWEEP_BAND`` windows of the working set below), from
+    ``lam = 0``.  Then up to ``active_steps`` active-set steps
     (``_active_set``) from there: at small steps, where few gaps meet, these end it.  Where they
     do not, the augmented Lagrangian method with a semismooth Newton inner solve goes on from the
     sweeps' multipliers, and after each outer iteration whose KKT residual is at most
@@ -489,9 +502,10 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     active-set steps, every residual ``<= tol``).  Where the
     largest of the first three has not fallen tenfold in 10 outer iterations (a loop of contacts
     the extrapolation does not resolve), it stops at ``stalled_tol`` in their place, and so it
-    does where ``max_outer`` passes with the last iterate within ``stalled_tol``.  Starts from
-    ``lam = 0, V = V*`` (or ``lam0, V* + G^T lam0`` where given, then without sweeps: a warm
-    start, which ``Contacts`` does not use), so the result depends on ``(V*, G, b)`` only.  Returns
+    does where ``max_outer`` passes with the last iterate within ``stalled_tol``.  The sweeps start
+    from ``lam = 0`` and the augmented Lagrangian from their multipliers (or from ``lam0`` where
+    given, then without sweeps: a warm start, which ``Contacts`` does not use), so the result
+    depends on ``(V*, G, b)`` only.  Returns
     V, lam (every gap) and the number of factorisations; ``None`` for V if ``max_outer`` passed
     first."""
     Gf, bf = gaps.G.tocsr(), gaps.b
@@ -504,7 +518,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     done, factorisations = _active_set(Vs, Gf, bf, lam_f, active_steps, tol)
     if done:
         return done[0], done[1], factorisations
-    V = Vs + Gf.T @ lam_f if lam_f.any() else Vs.copy()
+    V = _velocities(Vs, Gf, lam_f)
     W = np.flatnonzero((Gf @ V - bf < band) | (lam_f > 0))
     G, b, lam = Gf[W], bf[W], lam_f[W]
     GT = G.T.tocsr()

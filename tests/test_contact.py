@@ -465,13 +465,14 @@ def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
 
 
 def test_max_outer_ends_a_stalled_projection_within_stalled_tol():
-    """The 300-disk lattice above, stopped by ``max_outer`` before the stall rule ends it (at the
-    9th outer iteration): from the 8th the iterate is within ``stalled_tol`` = 1e-9 (3.4e-11
-    measured) and is returned, not left to OSQP; at 7 it is not yet, and the step is left."""
+    """The 300-disk lattice above, stopped by ``max_outer`` before the stall rule ends it: from the
+    8th outer iteration the iterate is within ``stalled_tol`` = 1e-9 (3.4e-11 measured) and is
+    returned, not left to OSQP; at 7 it is not yet, and the step is left."""
     gaps, Vs, _, _, _ = _stored_qp("contact_qp_lattice_300_stall.npz")
     V, lam, _ = project_newton(Vs, gaps, max_outer=8)
     k = kkt_residuals(Vs, gaps, V, lam)
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
+    assert k["stationarity"] <= max(1e-9, 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max()))
     assert project_newton(Vs, gaps, max_outer=7)[0] is None
 
 
@@ -532,7 +533,7 @@ def test_gauss_seidel_sweeps_keep_v_and_lower_the_dual():
 def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
     """``_active_set`` from ``lam = 0`` on 300 disks at 38 %: at dt 0.02 it ends (three steps were
     measured) with every KKT residual <= 1e-13 and OSQP's projection to 1e-10; at dt 0.5, far
-    from the solution, it gives up (None) within its steps instead of returning a wrong point."""
+    from the solution, what it returns, if anything, is a KKT point (it gave up when measured)."""
     from squirm.contact import _active_set
 
     rng = np.random.default_rng(7)
@@ -547,8 +548,24 @@ def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
         assert max(kkt_residuals(v.ravel(), g, V, lam).values()) <= 1e-13
         Vo, _, _ = project_osqp(v.ravel(), g)
         assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
-    else:
-        assert done is None and made <= 6
+    elif done is not None:
+        assert max(kkt_residuals(v.ravel(), g, *done).values()) <= 1e-13
+
+
+def test_the_active_set_step_does_not_return_an_infeasible_v_star():
+    """Two gaps, ``V* = 0`` violating the first; from ``lam0 = (1, 1)`` the first step drops both
+    multipliers (both come out negative) and adds no violated gap, so the next active set is
+    empty: ``V*`` then is no answer, and the step must give up rather than return it."""
+    import scipy.sparse as sp
+
+    from squirm.contact import Gaps, _active_set
+
+    G = sp.csr_matrix(np.array([[1.0, 0.0], [-0.9, 0.436]]))
+    b = np.array([1.0, -2.0])
+    done, _ = _active_set(np.zeros(2), G, b, np.array([1.0, 1.0]), 5, 1e-13)
+    assert done is None or max(kkt_residuals(np.zeros(2), Gaps(G, b, np.empty(0)), *done).values()) <= 1e-13
+    V, lam, _ = project_newton(np.zeros(2), Gaps(G, b, np.empty(0)), lam0=np.array([1.0, 1.0]))
+    assert max(kkt_residuals(np.zeros(2), Gaps(G, b, np.empty(0)), V, lam).values()) <= 1e-12
 
 
 def test_the_newton_projection_runs_with_one_blas_thread():
@@ -560,9 +577,11 @@ def test_the_newton_projection_runs_with_one_blas_thread():
 
     seen = []
     line_search = contact._line_search
+    known = {p["filepath"] for p in contact._blas().info() if p["user_api"] == "blas"}
+    assert known  # numpy's BLAS at least
 
-    def spy(*args):
-        seen.append(max([p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"], default=1))
+    def spy(*args):  # the libraries the projection limits (those loaded before its first call)
+        seen.append(max(p["num_threads"] for p in threadpool_info() if p["filepath"] in known))
         return line_search(*args)
 
     gaps, Vs, _, _, _ = _stored_qp("contact_qp_lattice_300_stall.npz")

@@ -6,7 +6,8 @@ Rows: ``al`` the augmented Lagrangian alone (no sweeps, no active-set steps: the
 algorithm, with the factorisations of today), ``al+sweeps``, ``al+active-set``, ``all`` (the
 default).  Each QP is solved 3 times and the fastest kept (the machine is shared); printed: the
 median over the 5 steps, the factorisations per step, and the largest difference of V from the
-default's, relative to the largest speed.  One JSON line per row.
+default's, relative to the largest speed; and the gap search alone (``near_gaps``), which a
+projection through ``Contacts`` adds.  One JSON line per row.
 
 Usage: ``python research/contacts/stages.py`` (one thread: ``OMP_NUM_THREADS=1 ...``).
 """
@@ -34,7 +35,18 @@ STAGES = {"al": dict(sweeps=0, active_steps=0), "al+sweeps": dict(active_steps=0
 def main():
     R, n, h = 0.0195, 300, np.sqrt(2) / 350
     for dt in (0.02, 0.1, 0.5):
-        qps = [(v.ravel(), near_gaps(Box(), x, R, v, dt, h)) for x, v in sequence(n, R, h, dt, 5)]
+        seq = sequence(n, R, h, dt, 5)
+        qps = [(v.ravel(), near_gaps(Box(), x, R, v, dt, h)) for x, v in seq]
+        search = []
+        for x, v in seq:  # the gap search of each step alone, the fastest of three
+            best = np.inf
+            for _ in range(3):
+                t0 = time.process_time()
+                near_gaps(Box(), x, R, v, dt, h)
+                best = min(best, time.process_time() - t0)
+            search.append(best)
+        print(json.dumps({"dt": dt, "stages": "gap search (near_gaps)", "median_cpu_ms": 1e3 * float(np.median(search)),
+                          "gaps": [len(g.b) for _, g in qps], "load": os.getloadavg()}), flush=True)
         ref = [project_newton(Vs, g)[0] for Vs, g in qps]
         for name, kw in STAGES.items():
             times, facts, diff = [], [], 0.0
