@@ -456,7 +456,7 @@ def _one_blas_thread(f):
 @_one_blas_thread
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
                    tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
-                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-9, sweeps: int = 30,
+                   lam0: np.ndarray | None = None, stalled_tol: float = 1e-8, sweeps: int = 30,
                    polish_at: float = 1e-2, active_steps: int = 3):
     """``argmin 1/2 |V - V*|^2, G V >= b`` in three stages.
 

@@ -440,7 +440,7 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     """Step 4 of ``benchmarks/contacts.py --placement lattice``'s 300 disks at 60 % (a shaken
     triangular lattice): the KKT residual falls to 6.5e-12 and stays within a factor 10 of it for
     the remaining outer iterations, extrapolation or not; OSQP itself ends at primal 7.8e-12 after
-    50,950 iterations.  The Newton method stops there (``stalled_tol`` 1e-9) instead of falling
+    50,950 iterations.  The Newton method stops there (``stalled_tol`` 1e-8) instead of falling
     back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
     gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_300_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
@@ -466,13 +466,13 @@ def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
 
 def test_max_outer_ends_a_stalled_projection_within_stalled_tol():
     """The 300-disk lattice above, stopped by ``max_outer`` before the stall rule ends it: from the
-    8th outer iteration the iterate is within ``stalled_tol`` = 1e-9 (3.4e-11 measured) and is
+    8th outer iteration the iterate is within ``stalled_tol`` = 1e-8 (3.4e-11 measured) and is
     returned, not left to OSQP; at 7 it is not yet, and the step is left."""
     gaps, Vs, _, _, _ = _stored_qp("contact_qp_lattice_300_stall.npz")
     V, lam, _ = project_newton(Vs, gaps, max_outer=8)
     k = kkt_residuals(Vs, gaps, V, lam)
-    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-9
-    assert k["stationarity"] <= max(1e-9, 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max()))
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-8
+    assert k["stationarity"] <= max(1e-8, 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max()))
     assert project_newton(Vs, gaps, max_outer=7)[0] is None
 
 
