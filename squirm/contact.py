@@ -367,7 +367,7 @@ def _gauss_seidel(indptr, indices, data, b, rows, V, lam, sweeps):  # pragma: no
 
 
 def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarray, max_iter: int, tol: float,
-                delta: float = 1e-12, budget: int = 1):
+                delta: float = 1e-12):
     """Primal-dual active-set steps on the dual (semismooth Newton on ``min(lam, G V - b) = 0``):
     from ``A = {lam0 > 0} u {G V(lam0) < b}``, solve the projection onto ``G_A V = b_A``,
 
@@ -379,12 +379,12 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     three times (the proximal iteration, which leaves the loop's component as it is); the loop's
     multipliers then come out large and of both signs, and the next steps drop the gaps of the loop
     that do not hold.  Quadratic near the solution, it can diverge from far away, so it stops
-    (returns None) once the count of wrong signs (negative multipliers, violated gaps) has failed to
-    fall below its smallest so far ``budget`` times (the rule of Kim and Park's block principal
-    pivoting), where ``A`` would exceed the ``2N`` rank of ``G``, or after ``max_iter`` steps; its
-    result is returned only where every KKT residual (``kkt_residuals``) is ``<= tol``.  Returns
-    ``(V, lam)`` or None, and the factorisations made."""
+    (returns None) as soon as the count of wrong signs (negative multipliers, violated gaps) fails
+    to fall below its smallest so far, where ``A`` would exceed the ``2N`` rank of ``G``, or after
+    ``max_iter`` steps; its result is returned only where every KKT residual (``kkt_residuals``) is
+    ``<= tol``.  Returns ``(V, lam)`` or None, and the factorisations made."""
     lam0 = np.asarray(lam0, float)
+    gaps = Gaps(G, b, np.empty(0))  # for kkt_residuals
     V = _velocities(Vs, G, lam0)
     w = G @ V - b
     inA = (lam0 > 0) | (w < 0)
@@ -395,7 +395,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
             break
         if not len(A):  # no gap held: V* itself, if it is feasible
             V, lam = Vs.copy(), np.zeros(len(b))
-            if max(kkt_residuals(Vs, Gaps(G, b, np.empty(0)), V, lam).values()) <= tol:
+            if max(kkt_residuals(Vs, gaps, V, lam).values()) <= tol:
                 return (V, lam), made
             break
         GA = G[A]
@@ -414,14 +414,12 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         bad = np.where(inA, lam < 0, w < 0)
         n_bad = int(bad.sum())
         if n_bad == 0:
-            if max(kkt_residuals(Vs, Gaps(G, b, np.empty(0)), V, lam).values()) <= tol:
+            if max(kkt_residuals(Vs, gaps, V, lam).values()) <= tol:
                 return (V, lam), made
             break
         if n_bad >= wrong:
-            budget -= 1
-            if budget <= 0:
-                break
-        wrong = min(wrong, n_bad)
+            break
+        wrong = n_bad
         inA = np.where(inA, lam > 0, w < 0)
     return None, made
 
