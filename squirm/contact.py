@@ -62,31 +62,26 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
               vmax: float | None = None) -> Gaps:
     """The gaps that can come within ``h`` during the step at speeds up to ``2 vmax``
     (``vmax`` the largest speed of ``v`` unless given): those with ``D < h + 4 dt vmax``, as a
-    gap changes by at most ``dt (|V_i| + |V_j|)``."""
+    gap changes by at most ``dt (|V_i| + |V_j|)``.  ``G`` is assembled row by row in CSR form:
+    four entries ``-e, e`` in the columns ``2i, 2i + 1, 2j, 2j + 1`` per pair (``i < j``), then one
+    ``+-1`` per wall gap."""
     n = len(x)
     if vmax is None:
         vmax = float(np.max(np.linalg.norm(v, axis=1))) if n else 0.0
     reach = h + 2.0 * (2.0 * dt * vmax) + 1e-12
-    rows, cols, vals, b, D, walls = [], [], [], [], [], []
+    cols, vals, b, D, walls = [], [], [], [], []
     pairs = np.zeros((0, 2), int)
-    k = 0
     if n > 1:
         tree = box.kdtree(x)  # minimum-image distances
         pairs = tree.query_pairs(2 * R + reach, output_type="ndarray")
         if len(pairs):
-            i, j = pairs[:, 0], pairs[:, 1]
-            d = box.minimum_image(x[j] - x[i])
-            dist = np.linalg.norm(d, axis=1)
-            e = d / dist[:, None]
-            m = len(i)
-            r = np.arange(m)
-            rows += [np.repeat(r, 2), np.repeat(r, 2)]
-            cols += [np.stack([2 * i, 2 * i + 1], 1).ravel(), np.stack([2 * j, 2 * j + 1], 1).ravel()]
-            vals += [(-e).ravel(), e.ravel()]
-            Dp = dist - 2 * R
+            c, val, Dp = _pair_rows(np.ascontiguousarray(x, float), pairs, box.lengths,
+                                    np.array(box.periodic, np.bool_), R)
+            cols.append(c)
+            vals.append(val)
             D.append(Dp)
             b.append((h - Dp) / dt)
-            k = m
+    m = len(pairs)
     for axis, Lx in ((0, box.Lx), (1, box.Ly)):
         if box.periodic[axis]:
             continue
@@ -94,19 +89,43 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
             near = np.nonzero(gap < reach)[0]
             if not near.size:
                 continue
-            r = k + np.arange(len(near))
-            rows.append(r)
             cols.append(2 * near + axis)
             vals.append(np.full(len(near), sign))
             D.append(gap[near])
             b.append((h - gap[near]) / dt)
             walls.append(np.stack([np.full(len(near), axis), np.full(len(near), side), near], 1))
-            k += len(near)
+    k = m + sum(len(w) for w in walls)
     if k == 0:
         return Gaps(sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0))
-    G = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(k, 2 * n))
+    indptr = np.concatenate([np.arange(0, 4 * m + 1, 4), 4 * m + np.arange(1, k - m + 1)])
+    G = sp.csr_matrix((np.concatenate(vals), np.concatenate(cols), indptr), shape=(k, 2 * n))
     return Gaps(G, np.concatenate(b), np.concatenate(D), pairs,
                 np.concatenate(walls) if walls else np.zeros((0, 3), int))
+
+
+@numba.njit(cache=True)
+def _pair_rows(x, pairs, L, periodic, R):  # pragma: no cover - compiled
+    """For each pair ``(i, j)``: the minimum-image separation ``d = x_j - x_i`` (reduced by
+    ``L round(d / L)`` along the periodic axes), its unit vector ``e`` and the gap
+    ``D = |d| - 2R``; the row's columns ``2i, 2i + 1, 2j, 2j + 1`` and entries ``-e, e``."""
+    m = len(pairs)
+    cols = np.empty(4 * m, np.int64)
+    vals = np.empty(4 * m)
+    D = np.empty(m)
+    for k in range(m):
+        i, j = pairs[k, 0], pairs[k, 1]
+        d0 = x[j, 0] - x[i, 0]
+        d1 = x[j, 1] - x[i, 1]
+        if periodic[0]:
+            d0 = d0 - L[0] * np.round(d0 / L[0])
+        if periodic[1]:
+            d1 = d1 - L[1] * np.round(d1 / L[1])
+        dist = np.sqrt(d0 * d0 + d1 * d1)
+        e0, e1 = d0 / dist, d1 / dist
+        cols[4 * k], cols[4 * k + 1], cols[4 * k + 2], cols[4 * k + 3] = 2 * i, 2 * i + 1, 2 * j, 2 * j + 1
+        vals[4 * k], vals[4 * k + 1], vals[4 * k + 2], vals[4 * k + 3] = -e0, -e1, e0, e1
+        D[k] = dist - 2 * R
+    return cols, vals, D
 
 
 def _solve(make):
