@@ -220,41 +220,50 @@ def kkt_residuals(Vs: np.ndarray, gaps: Gaps, V: np.ndarray, lam: np.ndarray) ->
     }
 
 
-def _line_search(Vd: float, dd: float, r: np.ndarray, q: np.ndarray, rho: float) -> float:
+@numba.njit(cache=True)
+def _line_search(Vd, dd, r, q, rho):  # pragma: no cover - compiled
     """The exact minimiser ``t > 0`` of ``phi(V + t d)`` along a descent direction ``d``: the
     root of ``psi(t) = Vd + t dd - (1/rho) sum_k q_k max(0, r_k - t q_k)``, increasing and
     piecewise linear (``Vd = d . (V - V*)``, ``dd = |d|^2``, ``r = lam + rho (b - G V)``,
     ``q = rho G d``).  Term ``k`` is on where ``r_k - t q_k > 0``: from ``t = 0`` to
     ``t_k = r_k / q_k`` if ``q_k > 0 < r_k``, from ``t_k`` on if ``q_k < 0 > r_k``, always if
     ``q_k < 0 <= r_k``.  On a piece ``psi = a + c t`` with ``a = Vd - sum_on q_k r_k / rho``,
-    ``c = dd + sum_on q_k^2 / rho``; the breakpoints sorted, ``(a, c)`` after each by a cumulative
-    sum, the root is ``-a / c`` on the first piece whose right end has ``psi >= 0``; only the
-    breakpoints below an upper bound of the root are sorted."""
-    qr, qq = q * r / rho, q * q / rho
-    on = ((q > 0) & (r > 0)) | ((q < 0) & (r >= 0))
-    off_at = (q > 0) & (r > 0)  # switch off at t_k
-    on_at = (q < 0) & (r < 0)  # switch on at t_k
-    a0 = Vd - qr[on].sum()
-    c0 = dd + qq[on].sum()
+    ``c = dd + sum_on q_k^2 / rho``; through the breakpoints in increasing order, ``(a, c)``
+    updated at each, the root is ``-a / c`` on the first piece whose right end has ``psi >= 0``;
+    only the breakpoints below an upper bound of the root are sorted."""
+    m = len(r)
+    a0, c0, up = Vd, dd, -Vd
+    for k in range(m):
+        if q[k] > 0.0 and r[k] > 0.0:
+            a0 -= q[k] * r[k] / rho
+            c0 += q[k] * q[k] / rho
+            up += q[k] * r[k] / rho
+        elif q[k] < 0.0 and r[k] >= 0.0:
+            a0 -= q[k] * r[k] / rho
+            c0 += q[k] * q[k] / rho
     # the terms that only switch off contribute >= -q_k r_k / rho and the others >= 0, so the
     # root is at most t_up = (sum_{q_k > 0 < r_k} q_k r_k / rho - Vd) / dd: later breakpoints are left out
-    t_up = (qr[off_at].sum() - Vd) / dd
-    k = np.flatnonzero(off_at | on_at)
-    tk = r[k] / q[k]
-    k, tk = k[tk <= t_up], tk[tk <= t_up]
-    if not len(k):
-        return float(-a0 / c0)
-    sign = np.where(on_at[k], 1.0, -1.0)  # +1: the term comes on
-    order = np.argsort(tk)
-    tk, k, sign = tk[order], k[order], sign[order]
-    a = a0 - np.cumsum(sign * qr[k])
-    c = c0 + np.cumsum(sign * qq[k])
-    a_before = np.concatenate([[a0], a[:-1]])
-    c_before = np.concatenate([[c0], c[:-1]])
-    hit = np.flatnonzero(a_before + c_before * tk >= 0)  # psi at the right end of each piece
-    j = hit[0] if len(hit) else len(tk)
-    aj, cj = (a_before[j], c_before[j]) if j < len(tk) else (a[-1], c[-1])
-    return float(-aj / cj)
+    t_up = up / dd
+    tk = np.empty(m)
+    kk = np.empty(m, np.int64)
+    nb = 0
+    for k in range(m):
+        if (q[k] > 0.0 and r[k] > 0.0) or (q[k] < 0.0 and r[k] < 0.0):
+            t = r[k] / q[k]
+            if t <= t_up:
+                tk[nb] = t
+                kk[nb] = k
+                nb += 1
+    order = np.argsort(tk[:nb])
+    a, c = a0, c0
+    for u in order:
+        t, k = tk[u], kk[u]
+        if a + c * t >= 0.0:  # psi at the right end of this piece
+            break
+        sign = 1.0 if q[k] < 0.0 else -1.0  # +1: the term comes on
+        a -= sign * q[k] * r[k] / rho
+        c += sign * q[k] * q[k] / rho
+    return -a / c
 
 
 @numba.njit(cache=True)
@@ -303,7 +312,13 @@ def _gram_pattern(indptr, indices, data, rows, n):  # pragma: no cover - compile
                     mark[i] = j
                     out_idx[nnz] = i
                     nnz += 1
-        out_idx[first:nnz] = np.sort(out_idx[first:nnz])
+        for u in range(first + 1, nnz):  # insertion sort: a column holds a few entries
+            val = out_idx[u]
+            v = u - 1
+            while v >= first and out_idx[v] > val:
+                out_idx[v + 1] = out_idx[v]
+                v -= 1
+            out_idx[v + 1] = val
         for u in range(first, nnz):
             where[out_idx[u]] = u
         for q in range(start[j], start[j + 1]):
@@ -344,7 +359,7 @@ class _Gram:
             n = self.B.shape[1]
             indptr, indices, self.diag, pos, t, val = _gram_pattern(
                 self.B.indptr, self.B.indices, self.B.data, self.S.astype(np.int64), n)
-            self.P = sp.csr_matrix((val, (pos, t)), shape=(len(indices), len(self.S)))
+            self.map, self.nnz = (pos, t, val), len(indices)
             self.U = sp.csc_matrix((self._values(A, shift, scale), indices, indptr), shape=(n, n))
             self.lu = qdldl.Solver(self.U, upper=True)
         else:
@@ -353,13 +368,23 @@ class _Gram:
         return self.lu
 
     def _values(self, A, shift, scale):
-        """The entries of the upper triangle, ``P w + shift`` on the diagonal, ``w_t = scale`` for
-        the rows of ``A`` and 0 for the rest of ``S`` (``P`` the map of ``_gram_pattern``)."""
+        """The entries of the upper triangle (``_gram_values`` of the map of ``_gram_pattern``),
+        ``w_t = scale`` for the rows of ``A`` and 0 for the rest of ``S``."""
         w = np.zeros(len(self.S))
         w[self.slot[A]] = scale
-        data = self.P @ w
-        data[self.diag] += shift
-        return data
+        return _gram_values(*self.map, w, self.nnz, self.diag, shift)
+
+
+@numba.njit(cache=True)
+def _gram_values(pos, t, val, w, nnz, diag, shift):  # pragma: no cover - compiled
+    """``sum_c w_{t_c} val_c`` at each position ``pos_c`` of the pattern (``nnz`` entries), and
+    ``shift`` added at the diagonal positions ``diag``."""
+    data = np.zeros(nnz)
+    for c in range(len(pos)):
+        data[pos[c]] += val[c] * w[t[c]]
+    for i in diag:
+        data[i] += shift
+    return data
 
 
 @numba.njit(cache=True)

@@ -438,15 +438,17 @@ def test_placement_beyond_random_addition_is_reproducible_from_its_seed(fraction
 
 def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     """Step 4 of ``benchmarks/contacts.py --placement lattice``'s 300 disks at 60 % (a shaken
-    triangular lattice): the KKT residual falls to 6.5e-12 and stays within a factor 10 of it for
-    the remaining outer iterations, extrapolation or not; OSQP itself ends at primal 7.8e-12 after
-    50,950 iterations.  The Newton method stops there (``stalled_tol`` 1e-8) instead of falling
-    back to OSQP, and equals OSQP's projection to 1e-10 (measured 8.5e-12)."""
+    triangular lattice), a nearly self-balanced loop of contacts: OSQP itself ends at primal
+    7.8e-12 after 50,950 iterations.  The Newton method ends either at 1e-13 or by its stall rule
+    (``stalled_tol``; the path depends on the round-off: measured at 8.1e-15 and, with other sums,
+    at 6.5e-12) instead of falling back to OSQP.  On such a loop V is known to the residual over
+    the loop's small singular value only, so OSQP's V is held to 1e-9 (measured 2.0e-10 from the
+    8.1e-15 end, 8.7e-12 from the 6.5e-12 one)."""
     gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_300_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
     Vo, _, _ = project_osqp(Vs, gaps)
-    assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
+    assert np.abs(V - Vo).max() <= 1e-9 * np.abs(Vo).max()
 
 
 def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
