@@ -395,19 +395,59 @@ def _gauss_seidel(indptr, indices, data, b, rows, V, lam, sweeps):  # pragma: no
 
         lam_k <- max(0, lam_k + (b_k - G_k V) / |G_k|^2),    V <- V + G_k^T (its change),
 
-    so that ``V = V* + G^T lam`` throughout (``G`` in CSR arrays)."""
+    so that ``V = V* + G^T lam`` throughout (``G`` in CSR arrays).  The rows are first copied
+    into compact arrays, a pair's row ``(-e, e)`` in the columns ``2i, 2i + 1, 2j, 2j + 1`` (the
+    form ``near_gaps`` makes) as ``(i, j, e)`` and any other row as it is; the sweeps then read
+    those in order (a sweep over the CSR arrays themselves was three times slower)."""
+    m = len(rows)
+    pi = np.empty(m, np.int64)  # i of a pair, -1 for another row
+    pj = np.empty(m, np.int64)
+    e = np.empty((m, 2))
+    inv = np.empty(m)
+    bb = np.empty(m)
+    ll = np.empty(m)
+    for t in range(m):
+        k = rows[t]
+        p0, p1 = indptr[k], indptr[k + 1]
+        gg = 0.0
+        for p in range(p0, p1):
+            gg += data[p] * data[p]
+        inv[t], bb[t], ll[t] = 1.0 / gg, b[k], lam[k]
+        pi[t] = -1
+        if p1 - p0 == 4:
+            c0, c2 = indices[p0], indices[p0 + 2]
+            if c0 % 2 == 0 and c2 % 2 == 0 and indices[p0 + 1] == c0 + 1 and indices[p0 + 3] == c2 + 1 \
+                    and data[p0] == -data[p0 + 2] and data[p0 + 1] == -data[p0 + 3]:
+                pi[t], pj[t] = c0 // 2, c2 // 2
+                e[t, 0], e[t, 1] = data[p0 + 2], data[p0 + 3]
     for _ in range(sweeps):
-        for k in rows:
-            gv, gg = 0.0, 0.0
-            for p in range(indptr[k], indptr[k + 1]):
-                gv += data[p] * V[indices[p]]
-                gg += data[p] * data[p]
-            new = max(0.0, lam[k] + (b[k] - gv) / gg)
-            dl = new - lam[k]
-            if dl != 0.0:
-                lam[k] = new
+        for t in range(m):
+            i = pi[t]
+            if i >= 0:
+                j = pj[t]
+                e0, e1 = e[t, 0], e[t, 1]
+                gv = e0 * (V[2 * j] - V[2 * i]) + e1 * (V[2 * j + 1] - V[2 * i + 1])
+                new = max(0.0, ll[t] + (bb[t] - gv) * inv[t])
+                dl = new - ll[t]
+                if dl != 0.0:
+                    ll[t] = new
+                    V[2 * i] -= e0 * dl
+                    V[2 * i + 1] -= e1 * dl
+                    V[2 * j] += e0 * dl
+                    V[2 * j + 1] += e1 * dl
+            else:
+                k = rows[t]
+                gv = 0.0
                 for p in range(indptr[k], indptr[k + 1]):
-                    V[indices[p]] += data[p] * dl
+                    gv += data[p] * V[indices[p]]
+                new = max(0.0, ll[t] + (bb[t] - gv) * inv[t])
+                dl = new - ll[t]
+                if dl != 0.0:
+                    ll[t] = new
+                    for p in range(indptr[k], indptr[k + 1]):
+                        V[indices[p]] += data[p] * dl
+    for t in range(m):
+        lam[rows[t]] = ll[t]
 
 
 def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarray, max_iter: int, tol: float,
