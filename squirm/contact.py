@@ -209,14 +209,19 @@ def kkt_residuals(Vs: np.ndarray, gaps: Gaps, V: np.ndarray, lam: np.ndarray) ->
     * complementarity ``max_k |lam_k (G_k V - b_k)| / (s l)``;
     * stationarity ``|V - V* - G^T lam|_inf / (1 + |V*|_inf)``.
     """
-    s = 1.0 + (np.abs(gaps.b).max() if len(gaps.b) else 0.0)
+    return _kkt(gaps.G @ V - gaps.b, lam, V - Vs - gaps.G.T @ lam, Vs, gaps.b)
+
+
+def _kkt(w: np.ndarray, lam: np.ndarray, r: np.ndarray, Vs: np.ndarray, b: np.ndarray) -> dict:
+    """``kkt_residuals`` from the slacks ``w = G V - b``, the multipliers and the stationarity
+    residual ``r = V - V* - G^T lam``."""
+    s = 1.0 + (np.abs(b).max() if len(b) else 0.0)
     l_ = 1.0 + (max(float(lam.max()), 0.0) if len(lam) else 0.0)
-    w = gaps.G @ V - gaps.b
     return {
         "primal": float(max(0.0, (-w).max() if len(w) else 0.0) / s),
         "dual": float(max(0.0, -lam.min() if len(lam) else 0.0) / l_),
         "complementarity": float(np.abs(lam * w).max() / (s * l_) if len(w) else 0.0),
-        "stationarity": float(np.abs(V - Vs - gaps.G.T @ lam).max() / (1.0 + np.abs(Vs).max())),
+        "stationarity": float(np.abs(r).max() / (1.0 + np.abs(Vs).max())),
     }
 
 
@@ -498,7 +503,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         bad = np.where(inA, lam < 0, w < 0)
         n_bad = int(bad.sum())
         if n_bad == 0:
-            if max(kkt_residuals(Vs, gaps, V, lam).values()) <= tol:
+            if max(_kkt(w, lam, V - Vs - GAt @ x, Vs, b).values()) <= tol:
                 return (V, lam), made
             break
         if n_bad >= wrong:
@@ -649,7 +654,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
         lam = lam_new
         lam_f[:] = 0.0
         lam_f[W] = lam
-        k = kkt_residuals(Vs, gaps, V, lam_f)
+        k = _kkt(w_f, lam_f, V - Vs - GT @ lam, Vs, bf)  # w_f: the slacks at this V, from the check of W
         res = max(k["primal"], k["dual"], k["complementarity"])
         if res <= tol and k["stationarity"] <= max(tol, floor * s):
             return V, lam_f, factorisations
