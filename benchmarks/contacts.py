@@ -18,11 +18,14 @@ margin at the same h/R as the table (0.207), dt scaled with R (``alpha/2 dt = 0.
 table's dt 0.02), placed by the compression (``compressed_placement``): median seconds,
 factorisations, active gaps, and the exponent of the growth.  Times are wall clock and the
 process's CPU time (``time.process_time``, less sensitive to a loaded machine); ``fallbacks``
-counts the projections the Newton method left to OSQP.  Each row is printed as one JSON line
+counts the projections the Newton method left to OSQP.  ``--repeat k``: each Newton projection is
+made k times (it keeps no state: the same V each time) and the fastest CPU time per step is kept
+too, ``median_best_cpu_s`` (the figure least moved by a shared machine; the ratios stay those of
+the single timings).  Each row is printed as one JSON line
 when done (with the load average then), and the whole as one JSON document at the end; the
 load average is recorded at the start and the end.
 
-Usage: ``python benchmarks/contacts.py [--steps 5] [--scaling-n 300,2000,10000] [--uzawa-max-dt 0.1]
+Usage: ``python benchmarks/contacts.py [--steps 5] [--repeat 3] [--scaling-n 300,2000,10000] [--uzawa-max-dt 0.1]
 [--no-table] [--placement compression | lattice]``.
 """
 
@@ -83,11 +86,15 @@ def osqp_loose(Vs, gaps, warm):
     return res.x, lam, res.info.iter
 
 
-def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int | None = None) -> dict:
-    """Median seconds per projection of ``name`` over ``seq``; its V and multipliers per step."""
+def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int | None = None,
+               repeat: int = 1) -> dict:
+    """Median seconds per projection of ``name`` over ``seq``; its V and multipliers per step.
+    With ``repeat > 1`` each projection is made ``repeat`` times more (the Newton method keeps no
+    state, so each gives the same V), and the fastest CPU time of all is kept per step as well:
+    ``median_best_cpu_s``, less sensitive to a shared machine than one timing."""
     box = Box()
     proj = Contacts(h=h, solver=name) if name != "osqp-loose" else None
-    times, cpu, Vs_out, its, act = [], [], [], [], []
+    times, cpu, best, Vs_out, its, act = [], [], [], [], [], []
     warm = None
     for x, v in seq[:limit]:
         P = Particles(x, 0.0, 1.0, R)
@@ -98,6 +105,12 @@ def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int |
             cpu.append(time.process_time() - c0)
             its.append(proj.iterations)
             act.append(proj.active)
+            fastest = cpu[-1]
+            for _ in range(repeat - 1):
+                c0 = time.process_time()
+                proj(box, P, v, dt)
+                fastest = min(fastest, time.process_time() - c0)
+            best.append(fastest)
         else:
             gaps = near_gaps(box, x, R, v, dt, h)
             Vf, lam, it = osqp_loose(v.ravel(), gaps, warm)
@@ -109,6 +122,7 @@ def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int |
             act.append(int((lam > 1e-12).sum()))
         Vs_out.append(V)
     return {"median_s": float(np.median(times)), "max_s": float(np.max(times)), "median_cpu_s": float(np.median(cpu)),
+            "median_best_cpu_s": float(np.median(best)) if best else None,
             "iterations": its, "active": act, "fallbacks": proj.fallbacks if proj is not None else 0, "V": Vs_out}
 
 
@@ -140,19 +154,21 @@ def _multipliers(Vs, gaps, V):
     return lam
 
 
-def table(steps: int, uzawa_max_dt: float) -> list:
+def table(steps: int, uzawa_max_dt: float, repeat: int = 3) -> list:
     R, n = 0.0195, 300
     h = np.sqrt(2) / 350
     rows = []
     for dt in (0.02, 0.1, 0.5):
         seq = sequence(n, R, h, dt, steps)
-        res = {name: run_solver(name, seq, R, h, dt) for name in ("newton", "osqp", "osqp-loose")}
+        res = {name: run_solver(name, seq, R, h, dt, repeat=repeat if name == "newton" else 1)
+               for name in ("newton", "osqp", "osqp-loose")}
         if dt <= uzawa_max_dt:
             res["uzawa"] = run_solver("uzawa", seq, R, h, dt, limit=1)
         row = {"dt": dt, "n": n, "fraction": n * np.pi * R**2, "steps": steps,
                "active_max": int(max(res["newton"]["active"]))}
         for name, r in res.items():
             row[name] = {"median_s": r["median_s"], "max_s": r["max_s"], "median_cpu_s": r["median_cpu_s"],
+                         "median_best_cpu_s": r["median_best_cpu_s"],
                          "ratio_to_newton": r["median_s"] / res["newton"]["median_s"],
                          "cpu_ratio_to_newton": r["median_cpu_s"] / res["newton"]["median_cpu_s"],
                          "iterations": r["iterations"], "fallbacks": r["fallbacks"]}
@@ -164,7 +180,7 @@ def table(steps: int, uzawa_max_dt: float) -> list:
     return rows
 
 
-def scaling(ns: list[int], steps: int, placement: str = "compression") -> dict:
+def scaling(ns: list[int], steps: int, placement: str = "compression", repeat: int = 3) -> dict:
     rows = []
     for n in ns:
         R = np.sqrt(0.6 / (np.pi * n))
@@ -173,18 +189,23 @@ def scaling(ns: list[int], steps: int, placement: str = "compression") -> dict:
         t0 = time.perf_counter()
         seq = sequence(n, R, h, dt, steps, placement)
         placed = time.perf_counter() - t0
-        r = run_solver("newton", seq, R, h, dt)
+        r = run_solver("newton", seq, R, h, dt, repeat=repeat)
         rows.append({"n": n, "R": R, "h": h, "dt": dt, "median_s": r["median_s"], "max_s": r["max_s"],
-                     "median_cpu_s": r["median_cpu_s"], "factorisations": r["iterations"], "active": r["active"],
+                     "median_cpu_s": r["median_cpu_s"], "median_best_cpu_s": r["median_best_cpu_s"],
+                     "factorisations": r["iterations"], "active": r["active"],
                      "fallbacks": r["fallbacks"], "sequence_s": placed, "placement": placement})
         _line("scaling", rows[-1])
     N = np.array(ns, float)
 
-    def exponents(key):
-        t = np.array([r[key] for r in rows])
+    def exponents_of(t):
         return [float(np.log(t[k + 1] / t[k]) / np.log(N[k + 1] / N[k])) for k in range(len(N) - 1)]
 
-    return {"rows": rows, "exponents": exponents("median_s"), "cpu_exponents": exponents("median_cpu_s")}
+    def exponents(key):
+        return exponents_of(np.array([r[key] for r in rows]))
+
+    return {"rows": rows, "exponents": exponents("median_s"), "cpu_exponents": exponents("median_cpu_s"),
+            "best_cpu_exponents": exponents("median_best_cpu_s"),
+            "n_log_n_exponents": exponents_of(N * np.log(N))}
 
 
 def _line(part: str, row: dict) -> None:
@@ -198,13 +219,15 @@ def main():
     p.add_argument("--scaling-n", default="300,2000,10000")
     p.add_argument("--uzawa-max-dt", type=float, default=0.1)
     p.add_argument("--no-table", action="store_true")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="each Newton projection timed this many times, the fastest CPU time kept as well")
     p.add_argument("--placement", choices=("compression", "lattice"), default="compression",
                    help="placement of the scaling's 60 %%: the compression (jammed, slow to place at 10,000) "
                         "or a shaken triangular lattice")
     a = p.parse_args()
     load0 = os.getloadavg()
-    tab = [] if a.no_table else table(a.steps, a.uzawa_max_dt)
-    sc = scaling([int(s) for s in a.scaling_n.split(",")], a.steps, a.placement) if a.scaling_n else {}
+    tab = [] if a.no_table else table(a.steps, a.uzawa_max_dt, a.repeat)
+    sc = scaling([int(s) for s in a.scaling_n.split(",")], a.steps, a.placement, a.repeat) if a.scaling_n else {}
     emit("contacts", load_start=load0, load_end=os.getloadavg(), table=tab, scaling=sc)
 
 
