@@ -38,6 +38,7 @@ from .geometry import Box, Particles
 SOLVERS = ("newton", "osqp", "uzawa")
 SWEEP_BAND = 2.0  # the start's sweeps see the gaps whose slack at V* is within twice the working set's window
 NEAR = 0.2  # a Newton matrix's pattern, when made, takes the gaps within 0.2 windows of entering A too
+INCONSISTENT = 1e-6  # the active-set step gives up where its last refinement still moves lam_A by more
 
 
 @dataclass
@@ -465,13 +466,18 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     then ``A <- {k in A: lam_k > 0} u {k not in A: G_k V < b_k}``, until no multiplier is negative
     and no gap violated.  ``G_A G_A^T`` is singular where the active gaps hold a self-balanced
     loop of forces: it is factorised with ``delta (1 + max diag)`` added and the solve refined
-    three times (the proximal iteration, which leaves the loop's component as it is); the loop's
-    multipliers then come out large and of both signs, and the next steps drop the gaps of the loop
-    that do not hold.  Quadratic near the solution, it can diverge from far away, so it stops
-    (returns None) as soon as the count of wrong signs (negative multipliers, violated gaps) fails
-    to fall below its smallest so far, where ``A`` would exceed the ``2N`` rank of ``G``, or after
-    ``max_iter`` steps; its result is returned only where every KKT residual (``kkt_residuals``) is
-    ``<= tol``.  Returns ``(V, lam)`` or None, and the factorisations made."""
+    three times (the proximal iteration, which leaves the loop's component as it is).  Where the
+    loop's gaps can hold together (no component of the right-hand side along the loop) the
+    refinements converge, by ``delta / sigma`` a step (``sigma`` the smallest eigenvalue off the
+    loop); where they cannot, ``G_A V = b_A`` has no solution and each refinement adds the same
+    ``1/delta``-sized loop component: ``A`` holds a gap too many, and the steps that would follow
+    from its huge multipliers of both signs wander off, so it stops there (the last correction
+    above ``INCONSISTENT`` of ``lam_A``).  Quadratic near the solution, it can diverge from far
+    away, so it stops (returns None) as soon as the count of wrong signs (negative multipliers,
+    violated gaps) fails to fall below its smallest so far, where ``A`` would exceed the ``2N``
+    rank of ``G``, or after ``max_iter`` steps; its result is returned only where every KKT
+    residual (``kkt_residuals``) is ``<= tol``.  Returns ``(V, lam)`` or None, and the
+    factorisations made."""
     lam0 = np.asarray(lam0, float)
     gaps = Gaps(G, b, np.empty(0))  # for kkt_residuals
     V = _velocities(Vs, G, lam0)
@@ -495,7 +501,10 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         rhs = b[A] - GA @ Vs
         x = lu.solve(rhs)
         for _ in range(3):
-            x = x + lu.solve(rhs - GA @ (GAt @ x))
+            dx = lu.solve(rhs - GA @ (GAt @ x))
+            x = x + dx
+        if np.abs(dx).max() > INCONSISTENT * (1.0 + np.abs(x).max()):
+            break  # G_A V = b_A has no solution: a loop of A's contacts that cannot all hold
         lam = np.zeros(len(b))
         lam[A] = x
         V = Vs + GA.T @ x

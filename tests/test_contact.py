@@ -570,6 +570,27 @@ def test_the_active_set_step_does_not_return_an_infeasible_v_star():
     assert max(kkt_residuals(np.zeros(2), Gaps(G, b, np.empty(0)), V, lam).values()) <= 1e-12
 
 
+def test_the_active_set_step_gives_up_where_a_loop_of_gaps_cannot_hold():
+    """Two disks and the same gap twice (``G_A G_A^T`` singular, a loop of two rows).  With
+    margins 1 and 2, ``G_A V = b_A`` has no solution: from ``lam0 = (1, 1)`` both rows are in
+    ``A``, the refinements do not converge (each adds the same ``1/delta``-sized component along
+    the loop) and the step gives up after its one factorisation (it went on from multipliers of
+    size 1e12 before).  With equal margins the two rows hold together: the refinements converge and
+    it ends at a KKT point."""
+    import scipy.sparse as sp
+
+    from squirm.contact import Gaps, _active_set
+
+    G = sp.csr_matrix(np.array([[-1.0, 0.0, 1.0, 0.0], [-1.0, 0.0, 1.0, 0.0]]))
+    Vs = np.zeros(4)
+    done, made = _active_set(Vs, G, np.array([1.0, 2.0]), np.array([1.0, 1.0]), 5, 1e-13)
+    assert done is None and made == 1
+    b = np.array([1.0, 1.0])
+    done, made = _active_set(Vs, G, b, np.array([1.0, 1.0]), 5, 1e-13)
+    assert done is not None and made == 1
+    assert max(kkt_residuals(Vs, Gaps(G, b, np.empty(0)), *done).values()) <= 1e-13
+
+
 def test_the_newton_projection_runs_with_one_blas_thread():
     """Its dot products sum in one order at any thread count (``_one_blas_thread``): inside it,
     BLAS has one thread even where the caller set two."""
