@@ -105,10 +105,10 @@ def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int |
             cpu.append(time.process_time() - c0)
             its.append(proj.iterations)
             act.append(proj.active)
-            fastest = cpu[-1]
+            fastest, again = cpu[-1], Contacts(h=h, solver=name)  # its own counters
             for _ in range(repeat - 1):
                 c0 = time.process_time()
-                proj(box, P, v, dt)
+                again(box, P, v, dt)
                 fastest = min(fastest, time.process_time() - c0)
             best.append(fastest)
         else:
@@ -122,7 +122,7 @@ def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int |
             act.append(int((lam > 1e-12).sum()))
         Vs_out.append(V)
     return {"median_s": float(np.median(times)), "max_s": float(np.max(times)), "median_cpu_s": float(np.median(cpu)),
-            "median_best_cpu_s": float(np.median(best)) if best else None,
+            "median_best_cpu_s": float(np.median(best)) if best else None, "best_cpu_s": best,
             "iterations": its, "active": act, "fallbacks": proj.fallbacks if proj is not None else 0, "V": Vs_out}
 
 
@@ -192,7 +192,7 @@ def scaling(ns: list[int], steps: int, placement: str = "compression", repeat: i
         r = run_solver("newton", seq, R, h, dt, repeat=repeat)
         rows.append({"n": n, "R": R, "h": h, "dt": dt, "median_s": r["median_s"], "max_s": r["max_s"],
                      "median_cpu_s": r["median_cpu_s"], "median_best_cpu_s": r["median_best_cpu_s"],
-                     "factorisations": r["iterations"], "active": r["active"],
+                     "best_cpu_s": r["best_cpu_s"], "factorisations": r["iterations"], "active": r["active"],
                      "fallbacks": r["fallbacks"], "sequence_s": placed, "placement": placement})
         _line("scaling", rows[-1])
     N = np.array(ns, float)

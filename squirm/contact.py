@@ -38,7 +38,7 @@ from .geometry import Box, Particles
 SOLVERS = ("newton", "osqp", "uzawa")
 SWEEP_BAND = 2.0  # the start's sweeps see the gaps whose slack at V* is within twice the working set's window
 NEAR = 0.2  # a Newton matrix's pattern, when made, takes the gaps within 0.2 windows of entering A too
-INCONSISTENT = 1e-6  # the active-set step gives up where its last refinement still moves lam_A by more
+INCONSISTENT = 1e-2  # the active-set step gives up where its last refinement still moves lam_A by more
 
 
 @dataclass
@@ -104,11 +104,12 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
                 np.concatenate(walls) if walls else np.zeros((0, 3), int))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _pair_rows(x, pairs, L, periodic, R):  # pragma: no cover - compiled
     """For each pair ``(i, j)``: the minimum-image separation ``d = x_j - x_i`` (reduced by
     ``L round(d / L)`` along the periodic axes), its unit vector ``e`` and the gap
-    ``D = |d| - 2R``; the row's columns ``2i, 2i + 1, 2j, 2j + 1`` and entries ``-e, e``."""
+    ``D = |d| - 2R``; the row's columns ``2i, 2i + 1, 2j, 2j + 1`` and entries ``-e, e``.  IEEE
+    arithmetic: coincident centres give ``nan`` entries, as NumPy did, not an exception."""
     m = len(pairs)
     cols = np.empty(4 * m, np.int64)
     vals = np.empty(4 * m)
@@ -226,7 +227,7 @@ def _kkt(w: np.ndarray, lam: np.ndarray, r: np.ndarray, Vs: np.ndarray, b: np.nd
     }
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _line_search(Vd, dd, r, q, rho):  # pragma: no cover - compiled
     """The exact minimiser ``t > 0`` of ``phi(V + t d)`` along a descent direction ``d``: the
     root of ``psi(t) = Vd + t dd - (1/rho) sum_k q_k max(0, r_k - t q_k)``, increasing and
@@ -393,7 +394,7 @@ def _gram_values(pos, t, val, w, nnz, diag, shift):  # pragma: no cover - compil
     return data
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _gauss_seidel(indptr, indices, data, b, rows, V, lam, sweeps):  # pragma: no cover - compiled
     """``sweeps`` projected Gauss-Seidel sweeps on the dual of the projection over the gaps
     ``rows`` (in that order), in place: for each gap ``k`` the exact minimiser of the dual in
@@ -401,10 +402,12 @@ def _gauss_seidel(indptr, indices, data, b, rows, V, lam, sweeps):  # pragma: no
 
         lam_k <- max(0, lam_k + (b_k - G_k V) / |G_k|^2),    V <- V + G_k^T (its change),
 
-    so that ``V = V* + G^T lam`` throughout (``G`` in CSR arrays).  The rows are first copied
-    into compact arrays, a pair's row ``(-e, e)`` in the columns ``2i, 2i + 1, 2j, 2j + 1`` (the
-    form ``near_gaps`` makes) as ``(i, j, e)`` and any other row as it is; the sweeps then read
-    those in order (a sweep over the CSR arrays themselves was three times slower)."""
+    so that ``V = V* + G^T lam`` throughout (``G`` in CSR arrays, ``rows`` distinct).  A pair's
+    row ``(-e, e)`` in the columns ``2i, 2i + 1, 2j, 2j + 1`` (the form ``near_gaps`` makes) is
+    first copied as ``(i, j, e)``, and every row's ``1 / |G_k|^2``, ``b_k`` and ``lam_k`` into
+    arrays in sweep order; a pair is then swept from those, any other row (a wall's) from the CSR
+    arrays (a sweep over the CSR arrays alone was three times slower).  IEEE arithmetic (a zero row
+    gives ``inf``, then ``nan``, not an exception)."""
     m = len(rows)
     pi = np.empty(m, np.int64)  # i of a pair, -1 for another row
     pj = np.empty(m, np.int64)
@@ -469,10 +472,13 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     three times (the proximal iteration, which leaves the loop's component as it is).  Where the
     loop's gaps can hold together (no component of the right-hand side along the loop) the
     refinements converge, by ``delta / sigma`` a step (``sigma`` the smallest eigenvalue off the
-    loop); where they cannot, ``G_A V = b_A`` has no solution and each refinement adds the same
-    ``1/delta``-sized loop component: ``A`` holds a gap too many, and the steps that would follow
-    from its huge multipliers of both signs wander off, so it stops there (the last correction
-    above ``INCONSISTENT`` of ``lam_A``).  Quadratic near the solution, it can diverge from far
+    loop), down to the round-off along the loop, ``eps / delta ~ 1e-4`` of ``lam_A`` a step;
+    where they cannot, ``G_A V = b_A`` has no solution and each refinement adds the same
+    ``1/delta``-sized loop component (the last of four a quarter of ``lam_A``): ``A`` holds a gap
+    too many, and it stops there (the last correction above ``INCONSISTENT`` of ``lam_A``).  The
+    steps from such an ``A`` can still end it on a small network (drop the negative multipliers,
+    solve again), but on dense packings they mostly wander off, and stopping at once saves more
+    factorisations than they win.  Quadratic near the solution, it can diverge from far
     away, so it stops (returns None) as soon as the count of wrong signs (negative multipliers,
     violated gaps) fails to fall below its smallest so far, where ``A`` would exceed the ``2N``
     rank of ``G``, or after ``max_iter`` steps; its result is returned only where every KKT

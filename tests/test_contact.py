@@ -515,20 +515,69 @@ def test_the_newton_matrix_and_its_factor_equal_the_dense_product():
 def test_gauss_seidel_sweeps_keep_v_and_lower_the_dual():
     """Each projected Gauss-Seidel sweep minimises the dual ``1/2 |G^T lam|^2 - lam . (b - G V*)``
     exactly in one multiplier at a time: the multipliers stay >= 0, ``V = V* + G^T lam`` holds
-    throughout, and the dual never rises from one sweep to the next."""
+    throughout, and the dual never rises from one sweep to the next.  Pair rows (in either column
+    order) and wall rows mixed, on a subset of the rows in a shuffled order: the sweeps equal a
+    plain sweep over the CSR rows written out here (the kernel sweeps pairs from compact copies)."""
+    import scipy.sparse as sp
+
     from squirm.contact import _gauss_seidel
 
     rng = np.random.default_rng(6)
-    G = _pair_rows(rng, 50, 200)
+    walls = sp.csr_matrix((rng.choice([-1.0, 1.0], 40), (np.arange(40), rng.integers(0, 100, 40))),
+                          shape=(40, 100))
+    G = sp.vstack([_pair_rows(rng, 50, 200), walls]).tocsr()
+    m = G.shape[0]
     Vs = rng.standard_normal(100)
-    b = G @ Vs + rng.uniform(-1, 1, 200)
-    lam, V = np.zeros(200), Vs.copy()
+    b = G @ Vs + rng.uniform(-1, 1, m)
+    lam, V = np.zeros(m), Vs.copy()
     dual = []
     for _ in range(6):
-        _gauss_seidel(G.indptr, G.indices, G.data, b, np.arange(200), V, lam, 1)
+        _gauss_seidel(G.indptr, G.indices, G.data, b, np.arange(m), V, lam, 1)
         assert lam.min() >= 0 and np.abs(V - Vs - G.T @ lam).max() <= 1e-12 * (1 + lam.max())
         dual.append(0.5 * np.sum((G.T @ lam) ** 2) - lam @ (b - G @ Vs))
     assert np.all(np.diff(dual) <= 1e-12 * abs(dual[0])) and dual[-1] < dual[0]
+    rows = rng.permutation(m)[: m - 30]
+    lam, V = np.zeros(m), Vs.copy()
+    _gauss_seidel(G.indptr, G.indices, G.data, b, rows, V, lam, 3)
+    lam_ref, V_ref = np.zeros(m), Vs.copy()
+    for _ in range(3):
+        for k in rows:
+            g = G[k].toarray().ravel()
+            new = max(0.0, lam_ref[k] + (b[k] - g @ V_ref) / (g @ g))
+            V_ref += g * (new - lam_ref[k])
+            lam_ref[k] = new
+    assert np.abs(lam - lam_ref).max() <= 1e-12 * (1 + lam_ref.max()) and np.abs(V - V_ref).max() <= 1e-12
+
+
+def test_near_gaps_assembles_the_rows_written_out():
+    """``near_gaps``'s ``G``, ``b`` and ``D`` against the rows assembled here from its pairs and
+    wall gaps (minimum image, ``-e`` and ``e`` in the columns of ``i`` and ``j``, ``+-1`` for a
+    wall, ``b = (h - D) / dt``), in a periodic box, a channel and a walled box: equal to 1e-15."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(8)
+    R, h, dt = 0.03, 0.004, 0.05
+    for box in (Box(), Box(Lx=2.0, periodic=(True, False)), Box(periodic=(False, False))):
+        x = rng.uniform(R, 1 - R, (60, 2)) * box.lengths
+        v = rng.standard_normal((60, 2))
+        g = near_gaps(box, x, R, v, dt, h)
+        rows, cols, vals, D = [], [], [], []
+        for k, (i, j) in enumerate(g.pairs):
+            d = box.minimum_image(x[j] - x[i])
+            e = d / np.linalg.norm(d)
+            rows += [k] * 4
+            cols += [2 * i, 2 * i + 1, 2 * j, 2 * j + 1]
+            vals += [-e[0], -e[1], e[0], e[1]]
+            D.append(np.linalg.norm(d) - 2 * R)
+        for k, (axis, side, i) in enumerate(g.walls, start=len(g.pairs)):
+            rows.append(k)
+            cols.append(2 * i + axis)
+            vals.append(1.0 if side == 0 else -1.0)
+            D.append(x[i, axis] - R if side == 0 else box.lengths[axis] - x[i, axis] - R)
+        assert len(g.pairs) > 50 and (box.periodic == (True, True) or len(g.walls) > 0)
+        ref = sp.csr_matrix((vals, (rows, cols)), shape=g.G.shape)
+        assert np.abs((g.G - ref).toarray()).max() <= 1e-15
+        assert np.abs(g.D - np.array(D)).max() <= 1e-15 and np.abs(g.b - (h - np.array(D)) / dt).max() <= 1e-13
 
 
 @pytest.mark.parametrize("dt", [0.02, 0.5])
@@ -570,13 +619,23 @@ def test_the_active_set_step_does_not_return_an_infeasible_v_star():
     assert max(kkt_residuals(np.zeros(2), Gaps(G, b, np.empty(0)), V, lam).values()) <= 1e-12
 
 
+def test_near_gaps_of_coincident_disks_gives_nan_rows_not_an_exception():
+    """Two disks at one point (an overlap no placement makes, but an ``--init`` file or a blown-up
+    step can): the compiled row kernel divides by the zero distance as NumPy does, giving ``nan``
+    entries (which the stepper reports as a non-finite speed), and raises nothing."""
+    x = np.array([[0.5, 0.5], [0.5, 0.5], [0.2, 0.2]])
+    g = near_gaps(Box(), x, 0.05, np.ones((3, 2)), 0.01, 0.004)
+    assert np.isnan(g.G[0].data).all() and len(g.G[0].data) == 4
+
+
 def test_the_active_set_step_gives_up_where_a_loop_of_gaps_cannot_hold():
     """Two disks and the same gap twice (``G_A G_A^T`` singular, a loop of two rows).  With
     margins 1 and 2, ``G_A V = b_A`` has no solution: from ``lam0 = (1, 1)`` both rows are in
-    ``A``, the refinements do not converge (each adds the same ``1/delta``-sized component along
-    the loop) and the step gives up after its one factorisation (it went on from multipliers of
-    size 1e12 before).  With equal margins the two rows hold together: the refinements converge and
-    it ends at a KKT point."""
+    ``A``, each refinement adds the same ``1/delta``-sized component along the loop, and the step
+    gives up after its one factorisation.  (Here the steps after it would have ended it, dropping
+    the negative multiplier, in two factorisations; on dense packings such steps mostly fail, and
+    stopping at once saves 10-20 % of the factorisations: docs/methods.md#contacts.)  With equal
+    margins the two rows hold together: the refinements converge and it ends at a KKT point."""
     import scipy.sparse as sp
 
     from squirm.contact import Gaps, _active_set
@@ -589,6 +648,26 @@ def test_the_active_set_step_gives_up_where_a_loop_of_gaps_cannot_hold():
     done, made = _active_set(Vs, G, b, np.array([1.0, 1.0]), 5, 1e-13)
     assert done is not None and made == 1
     assert max(kkt_residuals(Vs, Gaps(G, b, np.empty(0)), *done).values()) <= 1e-13
+
+
+def test_the_active_set_step_ends_on_a_ring_of_contacts_that_holds():
+    """8 disks in a ring through the periodic side at gaps h, random speeds (seed 1), from
+    ``lam0 = 1``: ``G_A G_A^T`` is singular (the ring's forces can all grow together) and the
+    equations hold together up to the round-off of the gaps, so the refinements converge only to
+    the round-off along the ring, about ``eps / delta`` (1e-5 here) of the multipliers a step:
+    ``INCONSISTENT`` must stay above it.  The steps then end at a KKT point (three factorisations;
+    at ``INCONSISTENT`` = 1e-6 the step gave up after the first)."""
+    from squirm.contact import _active_set
+
+    n, h, dt = 8, 0.004, 0.01
+    R = (1.0 / n - h) / 2
+    x = np.stack([(np.arange(n) + 0.5) / n, np.full(n, 0.5)], 1)
+    v = np.random.default_rng(1).standard_normal((n, 2))
+    gaps = near_gaps(Box(), x, R, v, dt, h)
+    Vs = v.ravel()
+    done, made = _active_set(Vs, gaps.G.tocsr(), gaps.b, np.ones(len(gaps.b)), 3, 1e-13)
+    assert done is not None
+    assert max(kkt_residuals(Vs, gaps, *done).values()) <= 1e-13
 
 
 def test_the_newton_projection_runs_with_one_blas_thread():
