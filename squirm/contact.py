@@ -99,9 +99,9 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
     if k == 0:
         return Gaps(sp.csr_matrix((0, 2 * n)), np.zeros(0), np.zeros(0))
     indptr = np.concatenate([np.arange(0, 4 * m + 1, 4), 4 * m + np.arange(1, k - m + 1)])
-    G = sp.csr_matrix((np.concatenate(vals), np.concatenate(cols), indptr), shape=(k, 2 * n))
-    return Gaps(G, np.concatenate(b), np.concatenate(D), pairs,
-                np.concatenate(walls) if walls else np.zeros((0, 3), int))
+    join = (lambda a: a[0]) if len(cols) == 1 else np.concatenate  # no copy of the pairs' arrays alone
+    G = sp.csr_matrix((join(vals), join(cols), indptr), shape=(k, 2 * n))
+    return Gaps(G, join(b), join(D), pairs, np.concatenate(walls) if walls else np.zeros((0, 3), int))
 
 
 @numba.njit(cache=True, error_model="numpy")
