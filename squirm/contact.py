@@ -107,9 +107,10 @@ def near_gaps(box: Box, x: np.ndarray, R: float, v: np.ndarray, dt: float, h: fl
 @numba.njit(cache=True, error_model="numpy")
 def _pair_rows(x, pairs, L, periodic, R):  # pragma: no cover - compiled
     """For each pair ``(i, j)``: the minimum-image separation ``d = x_j - x_i`` (reduced by
-    ``L round(d / L)`` along the periodic axes), its unit vector ``e`` and the gap
-    ``D = |d| - 2R``; the row's columns ``2i, 2i + 1, 2j, 2j + 1`` and entries ``-e, e``.  IEEE
-    arithmetic: coincident centres give ``nan`` entries, as NumPy did, not an exception."""
+    ``L round(d / L)`` along the periodic axes: ``Box.minimum_image``, compiled), its unit vector
+    ``e`` and the gap ``D = |d| - 2R``; the row's columns ``2i, 2i + 1, 2j, 2j + 1`` and entries
+    ``-e, e``.  IEEE arithmetic: coincident centres give ``nan`` entries, as NumPy did, not an
+    exception."""
     m = len(pairs)
     cols = np.empty(4 * m, np.int64)
     vals = np.empty(4 * m)
@@ -472,7 +473,8 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     three times (the proximal iteration, which leaves the loop's component as it is).  Where the
     loop's gaps can hold together (no component of the right-hand side along the loop) the
     refinements converge, by ``delta / sigma`` a step (``sigma`` the smallest eigenvalue off the
-    loop), down to the round-off along the loop, ``eps / delta ~ 1e-4`` of ``lam_A`` a step;
+    loop), down to the round-off along the loop (1e-5 of ``lam_A`` a step on a ring of contacts,
+    ``eps |G_A G_A^T| / delta`` at most);
     where they cannot, ``G_A V = b_A`` has no solution and each refinement adds the same
     ``1/delta``-sized loop component (the last of four a quarter of ``lam_A``): ``A`` holds a gap
     too many, and it stops there (the last correction above ``INCONSISTENT`` of ``lam_A``).  The
