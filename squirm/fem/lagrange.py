@@ -141,10 +141,15 @@ class LagrangeMethod(FEMMethod):
         def S(y):
             return B0 @ solve(B0T @ y)
 
-        r = rhs - S(lam)
+        # on S (lam / c) = rhs / c, c the power of two nearest |rhs| (an exact scaling): its dot
+        # products stay of order 1 however small or large the slip (at alpha = 1e-151, rhs . rhs
+        # underflowed to 0)
+        c = 2.0 ** np.round(np.log2(max(np.linalg.norm(rhs), 1e-300)))
+        lam = lam / c
+        r = rhs / c - S(lam)
         d = r.copy()
         rr = r @ r
-        norm = max(np.linalg.norm(rhs), 1e-300)
+        norm = max(np.linalg.norm(rhs / c), 1e-300)
         it = 0
         while np.sqrt(rr) > self.tol * norm and it < self.max_iter:
             Sd = S(d)
@@ -155,6 +160,7 @@ class LagrangeMethod(FEMMethod):
             d = r + (rr_new / rr) * d
             rr = rr_new
             it += 1
+        lam = lam * c
         self._lam_prev = lam.copy()
         self.iterations.append(it)
         x = x0 + solve(B0T @ lam)
