@@ -89,8 +89,9 @@ def osqp_loose(Vs, gaps, warm):
 def run_solver(name: str, seq: list, R: float, h: float, dt: float, limit: int | None = None,
                repeat: int = 1) -> dict:
     """Median seconds per projection of ``name`` over ``seq``; its V and multipliers per step.
-    With ``repeat > 1`` each projection is made ``repeat`` times more (the Newton method keeps no
-    state, so each gives the same V), and the fastest CPU time of all is kept per step as well:
+    With ``repeat > 1`` each projection is made ``repeat - 1`` times more, on a ``Contacts`` of its
+    own (the Newton method keeps no state, so each gives the same V), and the fastest CPU time of
+    all is kept per step as well:
     ``median_best_cpu_s``, less sensitive to a shared machine than one timing."""
     box = Box()
     proj = Contacts(h=h, solver=name) if name != "osqp-loose" else None

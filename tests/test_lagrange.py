@@ -52,10 +52,10 @@ def test_passive_particle_at_rest():
     assert np.abs(s.v).max() < 1e-12 and abs(s.omega[0]) < 1e-12
 
 
-@pytest.mark.parametrize("alpha", [2.0**-500, 2.0**500])
+@pytest.mark.parametrize("alpha", [2.0**-500, 2.0**-900, 2.0**500])
 def test_the_solve_is_linear_in_the_slip_down_to_underflow(alpha):
-    """Stokes flow is linear in the slip: alpha = 2^-500 (3e-151) and 2^500 give alpha times the
-    velocities of alpha = 1.  The CG on the multipliers runs on the system scaled by a power of
+    """Stokes flow is linear in the slip: alpha = 2^-500 (3e-151), 2^-900 (1e-271) and 2^500 give
+    alpha times the velocities of alpha = 1.  The CG on the multipliers runs on the system scaled by a power of
     two near |rhs|, so its dot products neither under- nor overflow (at 2^-500 they underflowed
     to 0 and the velocities came out nan: a fuzzed `squirm run pair --alpha 9.45e-151`)."""
     ref = lagrange(50).solve(one((0.45, 0.55), theta=0.4, alpha=1.0, R=0.1))

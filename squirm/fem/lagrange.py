@@ -141,15 +141,17 @@ class LagrangeMethod(FEMMethod):
         def S(y):
             return B0 @ solve(B0T @ y)
 
-        # on S (lam / c) = rhs / c, c the power of two nearest |rhs| (an exact scaling): its dot
-        # products stay of order 1 however small or large the slip (at alpha = 1e-151, rhs . rhs
-        # underflowed to 0)
-        c = 2.0 ** np.round(np.log2(max(np.linalg.norm(rhs), 1e-300)))
+        # on S (lam / c) = rhs / c, c the power of two nearest max|rhs| (an exact scaling, found
+        # without squaring): its dot products stay of order 1 however small or large the slip (at
+        # alpha = 1e-151 they underflowed to 0)
+        peak = float(np.abs(rhs).max()) if len(rhs) else 0.0
+        c = 2.0 ** np.round(np.log2(peak)) if peak > 0 else 1.0
+        rhs_c = rhs / c
         lam = lam / c
-        r = rhs / c - S(lam)
+        r = rhs_c - S(lam)
         d = r.copy()
         rr = r @ r
-        norm = max(np.linalg.norm(rhs / c), 1e-300)
+        norm = max(np.linalg.norm(rhs_c), 1e-300)
         it = 0
         while np.sqrt(rr) > self.tol * norm and it < self.max_iter:
             Sd = S(d)
