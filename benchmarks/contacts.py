@@ -15,7 +15,9 @@ to milliseconds?), and ``uzawa`` at the time steps up to ``--uzawa-max-dt`` (one
 difference of the projected velocities from ``osqp``'s and the KKT residuals of both
 (``squirm.contact.kkt_residuals``).  ``scaling``: N = 300, 2000, 10000 disks at 60 %, the
 margin at the same h/R as the table (0.207), dt scaled with R (``alpha/2 dt = 0.51 R``, the
-table's dt 0.02), placed by the compression (``compressed_placement``): median seconds,
+table's dt 0.02), placed by the compression (``compressed_placement``), ``--steps`` steps timed
+after ``--warmup`` steps taken (default 5: the shaken lattice starts with few contacts, and its
+300 disks need 1-2 factorisations at steps 0-1 against 25-45 from step 5 on): median seconds,
 factorisations, active gaps, and the exponent of the growth.  Times are wall clock and the
 process's CPU time (``time.process_time``, less sensitive to a loaded machine); ``fallbacks``
 counts the projections the Newton method left to OSQP.  ``--repeat k``: each Newton projection is
@@ -25,8 +27,8 @@ the single timings).  Each row is printed as one JSON line
 when done (with the load average then), and the whole as one JSON document at the end; the
 load average is recorded at the start and the end.
 
-Usage: ``python benchmarks/contacts.py [--steps 5] [--repeat 3] [--scaling-n 300,2000,10000] [--uzawa-max-dt 0.1]
-[--no-table] [--placement compression | lattice]``.
+Usage: ``python benchmarks/contacts.py [--steps 5] [--warmup 5] [--repeat 3] [--scaling-n 300,2000,10000]
+[--uzawa-max-dt 0.1] [--no-table] [--placement compression | lattice]``.
 """
 
 from __future__ import annotations
@@ -181,20 +183,21 @@ def table(steps: int, uzawa_max_dt: float, repeat: int = 3) -> list:
     return rows
 
 
-def scaling(ns: list[int], steps: int, placement: str = "compression", repeat: int = 3) -> dict:
+def scaling(ns: list[int], steps: int, placement: str = "compression", repeat: int = 3, warmup: int = 5) -> dict:
+    """The scaling part (module docstring): ``steps`` steps timed after ``warmup`` steps taken."""
     rows = []
     for n in ns:
         R = np.sqrt(0.6 / (np.pi * n))
         h = H_OVER_R * R
         dt = 0.02 * R / 0.0195
         t0 = time.perf_counter()
-        seq = sequence(n, R, h, dt, steps, placement)
+        seq = sequence(n, R, h, dt, warmup + steps, placement)[warmup:]
         placed = time.perf_counter() - t0
         r = run_solver("newton", seq, R, h, dt, repeat=repeat)
         rows.append({"n": n, "R": R, "h": h, "dt": dt, "median_s": r["median_s"], "max_s": r["max_s"],
                      "median_cpu_s": r["median_cpu_s"], "median_best_cpu_s": r["median_best_cpu_s"],
                      "best_cpu_s": r["best_cpu_s"], "factorisations": r["iterations"], "active": r["active"],
-                     "fallbacks": r["fallbacks"], "sequence_s": placed, "placement": placement})
+                     "fallbacks": r["fallbacks"], "sequence_s": placed, "placement": placement, "warmup": warmup})
         _line("scaling", rows[-1])
     N = np.array(ns, float)
 
@@ -225,10 +228,13 @@ def main():
     p.add_argument("--placement", choices=("compression", "lattice"), default="compression",
                    help="placement of the scaling's 60 %%: the compression (jammed, slow to place at 10,000) "
                         "or a shaken triangular lattice")
+    p.add_argument("--warmup", type=int, default=5,
+                   help="steps taken before the scaling's timed steps (the lattice's contacts form over the first)")
     a = p.parse_args()
     load0 = os.getloadavg()
     tab = [] if a.no_table else table(a.steps, a.uzawa_max_dt, a.repeat)
-    sc = scaling([int(s) for s in a.scaling_n.split(",")], a.steps, a.placement, a.repeat) if a.scaling_n else {}
+    sc = scaling([int(s) for s in a.scaling_n.split(",")], a.steps, a.placement, a.repeat, a.warmup) \
+        if a.scaling_n else {}
     emit("contacts", load_start=load0, load_end=os.getloadavg(), table=tab, scaling=sc)
 
 

@@ -32,13 +32,15 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from .geometry import Box, Particles
 
 SOLVERS = ("newton", "osqp", "uzawa")
 SWEEP_BAND = 2.0  # the start's sweeps see the gaps whose slack at V* is within twice the working set's window
 NEAR = 0.2  # a Newton matrix's pattern, when made, takes the gaps within 0.2 windows of entering A too
-INCONSISTENT = 1e-2  # the active-set step gives up where its last refinement still moves lam_A by more
+INCONSISTENT = 1e-2  # the active-set step gives up where its last refinement moves lam_A by more than 1e-2 of it
+LOOP_FLOOR = 1e-3  # a multiplier update's entries below 1e-3 of its largest belong to no loop (_extrapolate)
 
 
 @dataclass
@@ -559,7 +561,7 @@ def _one_blas_thread(f):
 
 @_one_blas_thread
 def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3.0, growth: float = 10.0,
-                   tol: float = 1e-13, max_outer: int = 50, max_inner: int = 100, window: float = 0.5,
+                   tol: float = 1e-13, max_outer: int = 100, max_inner: int = 100, window: float = 0.5,
                    lam0: np.ndarray | None = None, stalled_tol: float = 1e-8, sweeps: int = 30,
                    polish_at: float = 1e-2, active_steps: int = 3):
     """``argmin 1/2 |V - V*|^2, G V >= b`` in three stages.
@@ -589,9 +591,10 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     ``phi`` is nearly quadratic and Newton takes few steps, then a large one, where each
     multiplier update gains a factor ``1 + rho sigma`` (``sigma`` an eigenvalue of
     ``G_A G_A^T``).  Where ``sigma`` is tiny (a nearly self-balanced loop of contacts in a
-    jammed packing) the updates at ``rho`` shrink slowly along one direction; two parallel
-    updates in a row (cosine >= 0.99, the second shorter) are summed as a geometric series
-    (``_extrapolate``), the ratio test stopping the jump at the first multiplier to reach 0.
+    jammed packing) the updates at ``rho`` shrink slowly, or drift, along the loop; where two
+    updates in a row are parallel on a loop (cosine >= 0.99, the second no longer), the loop's
+    are summed as a geometric series (``_extrapolate``, each loop on its own), the ratio test
+    stopping its jump at the first of its multipliers to reach 0.
 
     Working set: the inner solve sees only the gaps ``W`` whose slack ``G_k V - b_k`` was below
     ``window max|V*|`` (at ``V*``, then at each check), the others having ``lam_k = 0``.  When an
@@ -686,10 +689,9 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
             if stall >= 10:
                 return V, lam_f, factorisations
             within = V, lam_f.copy()
-        if rho == rho_max and last is not None and len(last) == len(step) and \
-                step @ last >= 0.99 * np.linalg.norm(step) * np.linalg.norm(last) and 0 < step @ step < last @ last:
-            lam = _extrapolate(lam, step, np.linalg.norm(step) / np.linalg.norm(last))
-            last = None
+        if rho == rho_max and last is not None and len(last) == len(step):
+            lam, jumped = _extrapolate(lam, step, last, G)
+            last = None if jumped else step
         else:
             last = step if rho == rho_max else None
         rho = min(rho * growth, rho_max)
@@ -698,15 +700,46 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     return None, lam_f, factorisations
 
 
-def _extrapolate(lam: np.ndarray, step: np.ndarray, c: float) -> np.ndarray:
-    """The multipliers where updates ``step, c step, c^2 step, ...`` (parallel, shrinking by
-    ``c < 1``: linear convergence along one direction of the dual) lead, ``lam + tau step`` with
-    ``tau = c / (1 - c)`` (Aitken), stopped by the ratio test where a multiplier reaches 0."""
-    dec = step < 0
-    tau = c / (1.0 - c)
-    if np.any(dec):
-        tau = min(tau, float(np.min(lam[dec] / -step[dec])))
-    return np.maximum(0.0, lam + tau * step)
+def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_matrix) -> tuple:
+    """The multipliers where the updates ``last, step`` of each loop of contacts lead, and whether
+    any loop was extrapolated.
+
+    A loop: a connected group of the gaps (rows of ``G``) where ``|step|`` exceeds ``LOOP_FLOOR``
+    of its largest entry, two gaps connected where they share a disk.  The slow directions of the
+    method of multipliers at ``rho`` are the nearly self-balanced loops of a jammed packing, each
+    on a few tens of gaps and independent of the others (measured: some 20 loops of 12-29 gaps in
+    a 10,000-disk packing).  Where a loop's updates are parallel (cosine >= 0.99) and shrink by
+    ``c = |step_L| / |last_L| <= 1``, the updates ``step_L, c step_L, c^2 step_L, ...`` lead to
+    ``lam_L + tau step_L`` with ``tau = c / (1 - c)`` (Aitken), stopped by the ratio test where a
+    multiplier reaches 0; ``c = 1`` is a loop whose gaps cannot all hold, drifting until one of
+    them lets go, and is extrapolated only where the ratio test bounds the jump.  Each loop jumps
+    on its own: a jump along the whole update stops at the first multiplier of any loop to reach
+    0, which lets one gap go per two outer iterations (a 10,000-disk packing did not end in 50)."""
+    a = np.abs(step)
+    if not a.max(initial=0.0) > 0:
+        return lam, False
+    rows = np.flatnonzero(a > LOOP_FLOOR * a.max())
+    Gr = G[rows]
+    disks = sp.csr_matrix((np.ones(Gr.nnz), Gr.indices // 2, Gr.indptr), shape=(len(rows), G.shape[1] // 2))
+    n, label = connected_components(disks @ disks.T, directed=False)
+    order = np.argsort(label, kind="stable")
+    ends = np.searchsorted(label[order], np.arange(n + 1))
+    out, jumped = lam.copy(), False
+    for loop in range(n):
+        k = rows[order[ends[loop]:ends[loop + 1]]]
+        s_, l_ = step[k], last[k]
+        ss, ll = float(s_ @ s_), float(l_ @ l_)
+        if not (0 < ss <= ll and s_ @ l_ >= 0.99 * np.sqrt(ss * ll)):
+            continue
+        c_ = np.sqrt(ss / ll)
+        tau = c_ / (1.0 - c_) if c_ < 1.0 else np.inf
+        dec = s_ < 0
+        if np.any(dec):
+            tau = min(tau, float(np.min(lam[k][dec] / -s_[dec])))
+        if np.isfinite(tau):
+            out[k] = np.maximum(0.0, lam[k] + tau * s_)
+            jumped = True
+    return out, jumped
 
 
 def project_uzawa(Vs: np.ndarray, gaps: Gaps, tol: float = 1e-13, max_iter: int = 200000):

@@ -440,10 +440,10 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     """Step 4 of ``benchmarks/contacts.py --placement lattice``'s 300 disks at 60 % (a shaken
     triangular lattice), a nearly self-balanced loop of contacts: OSQP itself ends at primal
     7.8e-12 after 50,950 iterations.  The Newton method ends either at 1e-13 or by its stall rule
-    (``stalled_tol``; the path depends on the round-off: measured at 8.1e-15 and, with other sums,
-    at 6.5e-12) instead of falling back to OSQP.  On such a loop V is known to the residual over
-    the loop's small singular value only, so OSQP's V is held to 1e-9 (measured 2.0e-10 from the
-    8.1e-15 end, 8.7e-12 from the 6.5e-12 one)."""
+    (``stalled_tol``; the path depends on the round-off and the extrapolation: measured ends at
+    8.1e-15, 6.5e-12 and 7.1e-13) instead of falling back to OSQP.  On such a loop V is known to
+    the residual over the loop's small singular value only, so OSQP's V is held to 1e-9 (measured
+    2.0e-10 from the 8.1e-15 and 7.1e-13 ends, 8.7e-12 from the 6.5e-12 one)."""
     gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_300_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
@@ -468,14 +468,72 @@ def test_the_newton_projection_ends_on_a_stalling_2000_disk_lattice():
 
 def test_max_outer_ends_a_stalled_projection_within_stalled_tol():
     """The 300-disk lattice above, stopped by ``max_outer`` before the stall rule ends it: from the
-    8th outer iteration the iterate is within ``stalled_tol`` = 1e-8 (3.4e-11 measured) and is
-    returned, not left to OSQP; at 7 it is not yet, and the step is left."""
+    7th outer iteration the iterate is within ``stalled_tol`` = 1e-8 (1.7e-10 measured) and is
+    returned, not left to OSQP; at 6 it is not yet, and the step is left."""
     gaps, Vs, _, _, _ = _stored_qp("contact_qp_lattice_300_stall.npz")
-    V, lam, _ = project_newton(Vs, gaps, max_outer=8)
+    V, lam, _ = project_newton(Vs, gaps, max_outer=7)
     k = kkt_residuals(Vs, gaps, V, lam)
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-8
     assert k["stationarity"] <= max(1e-8, 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max()))
-    assert project_newton(Vs, gaps, max_outer=7)[0] is None
+    assert project_newton(Vs, gaps, max_outer=6)[0] is None
+
+
+def test_the_newton_projection_ends_on_the_loops_of_a_10000_disk_packing():
+    """Step 5 of 20 steps of ``benchmarks/contacts.py``'s swimmers on the shaken 10,000-disk lattice
+    at 60 % (seed 0, ``--warmup 5``): 16,511 active gaps, some 20 nearly self-balanced loops of
+    contacts drifting at once under the multiplier updates.  Extrapolated along the whole update,
+    the jump stopped at the first multiplier of any loop to reach 0 and let one gap go per two
+    outer iterations: 50 outer iterations passed at a primal residual of 1e-8, and the step fell
+    back to OSQP, which ran for more than 15 minutes (13 of steps 5-19 did).  Each loop
+    extrapolated on its own, it ends within those 50 (measured: 79 factorisations, every KKT
+    residual at most 6e-12, against ``stalled_tol`` = 1e-8 here; OSQP is not run for its cost)."""
+    from pathlib import Path
+
+    d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_10000_loops.npz")
+    gaps = near_gaps(Box(), d["x"], float(d["R"]), d["v"], float(d["dt"]), float(d["h"]))
+    Vs = d["v"].ravel()
+    V, lam, _ = project_newton(Vs, gaps, max_outer=50)
+    assert V is not None and int((lam > 0).sum()) > 16000
+    k = kkt_residuals(Vs, gaps, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-8
+    assert k["stationarity"] <= max(1e-8, 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max()))
+
+
+def test_each_loop_of_contacts_is_extrapolated_on_its_own():
+    """``_extrapolate`` on five loops of gaps with no disk in common (triangles of disks): one whose
+    updates shrink by c = 1/2 (summed: ``lam + step``), two that drift (c = 1) until their first
+    multiplier reaches 0 (at tau = 2 and 6), one whose updates turned (left as it is) and one that
+    drifts with no multiplier falling (unbounded: left as it is).  The first three jump in the
+    same call, each to its own limit, where a jump along the whole update stops at the first zero
+    of any loop (tau = 2: one gap let go); entries below ``LOOP_FLOOR`` of the largest belong to
+    no loop and stay.  Where no loop's updates are parallel, nothing moves."""
+    import scipy.sparse as sp
+
+    from squirm.contact import LOOP_FLOOR, _extrapolate
+
+    pairs = [(3 * t + i, 3 * t + j) for t in range(5) for i, j in ((0, 1), (1, 2), (0, 2))] + [(15, 16)]
+    rows, cols, vals = [], [], []
+    for k, (i, j) in enumerate(pairs):
+        rows += [k] * 4
+        cols += [2 * i, 2 * i + 1, 2 * j, 2 * j + 1]
+        vals += [-1.0, 0.0, 1.0, 0.0]
+    G = sp.csr_matrix((vals, (rows, cols)), shape=(len(pairs), 34))
+    lam = np.array([1.0, 2.0, 3.0, 1.0, 2.0, 3.0, 3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 5.0])
+    step = np.array([0.4, 0.2, 0.2, -0.5, 0.1, -0.2, -0.5, 0.1, 0.1,
+                     0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.5 * LOOP_FLOOR * 0.5])
+    last = step.copy()
+    last[:3] *= 2.0               # c = 1/2: tau = c / (1 - c) = 1
+    last[9:12] = [0.3, -0.3, 0.3]  # turned: cosine 1/3
+    out, jumped = _extrapolate(lam, step, last, G)
+    assert jumped
+    assert np.array_equal(out[:3], lam[:3] + step[:3])
+    assert np.array_equal(out[3:6], np.maximum(0.0, lam[3:6] + 2.0 * step[3:6])) and out[3] == 0.0
+    assert np.array_equal(out[6:9], np.maximum(0.0, lam[6:9] + 6.0 * step[6:9])) and out[6] == 0.0
+    assert np.array_equal(out[9:], lam[9:])
+    assert np.min(lam[step < 0] / -step[step < 0]) == 2.0  # the whole update's jump: the second loop's zero
+    turned = np.where(np.arange(len(step)) % 2 == 0, step, -step)
+    out, jumped = _extrapolate(lam, step, turned, G)
+    assert not jumped and np.array_equal(out, lam)
 
 
 def _pair_rows(rng, n: int, m: int):
