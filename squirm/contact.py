@@ -351,7 +351,10 @@ class _Gram:
     ``B = G_A^T``), factorised by QDLDL (``LDL^T``, AMD order).  The pattern of ``I + B_S^T B_S``
     is ordered and analysed once; a subset of ``S`` then refactorises numerically only, its rows
     outside ``A`` entering with weight 0.  A row outside ``S`` joins ``S``, and the pattern is
-    made again."""
+    made again.  ``budget``: a numeric refactorisation's cost in solves with the factor,
+    ``sum_j c_j^2 / (3 sum_j c_j)`` from the column counts ``c_j`` of ``L`` (its flops over a
+    solve's; the measured ratio of the two times, 5.9 / 12.8 / 20.2 at 600 / 4,000 / 20,000
+    unknowns, is a third of the flops' ratio, 16.7 / 37.4 / 75.6)."""
 
     def __init__(self, B: sp.csr_matrix):
         self.B, self.S, self.lu = B, None, None
@@ -372,6 +375,8 @@ class _Gram:
             self.map, self.nnz = (pos, t, val), len(indices)
             self.U = sp.csc_matrix((self._values(A, shift, scale), indices, indptr), shape=(n, n))
             self.lu = qdldl.Solver(self.U, upper=True)
+            c = np.diff(self.lu.factors()[0].indptr) + 1.0  # the column counts of L
+            self.budget = float(c @ c) / (3.0 * c.sum())
         else:
             self.U.data[:] = self._values(A, shift, scale)
             self.lu.update(self.U, upper=True)
@@ -383,6 +388,76 @@ class _Gram:
         w = np.zeros(len(self.S))
         w[self.slot[A]] = scale
         return _gram_values(*self.map, w, self.nnz, self.diag, shift)
+
+
+class _Woodbury:
+    """Solves with the Newton matrix ``M = I + rho G_A^T G_A`` from the factorisation of
+    ``M_0 = I + rho G_{A_0}^T G_{A_0}``, the last one made at this ``rho`` and working set, where
+    ``A`` differs from ``A_0`` in a few gaps ``C``: ``M = M_0 + G_C^T S G_C`` with
+    ``S = diag(+rho)`` for a gap that joined and ``-rho`` for one that left, and
+
+        M^{-1} r = M_0^{-1} r - Z (S^{-1} + G_C Z)^{-1} G_C M_0^{-1} r,    Z = M_0^{-1} G_C^T
+
+    (Sherman-Morrison-Woodbury), each column of ``Z`` solved once and kept while ``M_0`` serves.
+    A gap that left makes ``S^{-1} + G_C Z`` a difference of nearly equal terms, so each solve is
+    refined once with ``M`` itself (unrefined, steps of a 10,000-disk packing ended by the stall
+    rule at up to 9e-9, refined at up to 1e-10, with the same factorisations).  A step of
+    ``|C|`` new gaps costs ``|C| + 2`` solves; ``modify`` declines where ``|C|`` exceeds half the
+    factorisation's ``budget`` (``_Gram``), and a refactorisation is made instead.  At the end of
+    the augmented Lagrangian, where outer iterations at ``rho`` move a few gaps each, this halves
+    the refactorisations of a 10,000-disk step; a 300-disk step, whose refactorisation costs 6
+    solves, hardly uses it."""
+
+    def __init__(self, lu, budget: float, G: sp.csr_matrix, GT: sp.csr_matrix, inA: np.ndarray, rho: float):
+        self.lu, self.budget, self.G, self.GT, self.rho = lu, budget, G, GT, rho
+        self.in0, self.w, self.C = inA, rho * inA, np.empty(0, np.int64)
+        self.Z = {}
+
+    def modify(self, inA: np.ndarray) -> bool:
+        """Solve from now on with ``A = {inA}``; False (and nothing changed) where it differs from
+        ``A_0`` in more than ``budget / 2`` gaps."""
+        C = np.flatnonzero(inA != self.in0)
+        if len(C) > 0.5 * self.budget:
+            return False
+        G = self.G
+        for k in C:
+            if k not in self.Z:
+                g = np.zeros(G.shape[1])
+                g[G.indices[G.indptr[k]:G.indptr[k + 1]]] = G.data[G.indptr[k]:G.indptr[k + 1]]
+                self.Z[k] = self.lu.solve(g)
+        self.C, self.w = C, self.rho * inA
+        if len(C):
+            self.ZC = np.column_stack([self.Z[k] for k in C])
+            cap = _rows_times(G.indptr, G.indices, G.data, C, self.ZC)
+            cap[np.diag_indices(len(C))] += np.where(inA[C], 1.0, -1.0) / self.rho
+            self.cap = np.linalg.inv(cap)
+        return True
+
+    def _apply(self, r: np.ndarray) -> np.ndarray:
+        """The Woodbury formula's ``M^{-1} r``, unrefined."""
+        x = self.lu.solve(r)
+        if len(self.C):
+            G = self.G
+            x -= self.ZC @ (self.cap @ _rows_times(G.indptr, G.indices, G.data, self.C, x[:, None])[:, 0])
+        return x
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        """``M^{-1} r``."""
+        x = self._apply(r)
+        if len(self.C):
+            x += self._apply(r - x - self.GT @ (self.w * (self.G @ x)))
+        return x
+
+
+@numba.njit(cache=True)
+def _rows_times(indptr, indices, data, rows, Z):  # pragma: no cover - compiled
+    """``G_rows Z`` for the CSR ``G`` and a dense ``Z``."""
+    out = np.zeros((len(rows), Z.shape[1]))
+    for a in range(len(rows)):
+        for p in range(indptr[rows[a]], indptr[rows[a] + 1]):
+            for b in range(Z.shape[1]):
+                out[a, b] += data[p] * Z[indices[p], b]
+    return out
 
 
 @numba.njit(cache=True)
@@ -586,7 +661,8 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     the contact network) with the exact line search (``_line_search``); on a piecewise
     quadratic this ends when the active pieces repeat.  Each Newton matrix is factorised by a
     sparse ``LDL^T`` (``_Gram``: the pattern analysed once for the active sets met), which serves
-    again while ``rho`` and ``A`` stay.  ``rho`` grows
+    again while ``rho`` and the working set stay, through the Woodbury formula where ``A`` moved
+    by a few gaps (``_Woodbury``).  ``rho`` grows
     from ``rho0`` by ``growth`` per outer iteration up to ``rho``: a small ``rho`` first, where
     ``phi`` is nearly quadratic and Newton takes few steps, then a large one, where each
     multiplier update gains a factor ``1 + rho sigma`` (``sigma`` an eigenvalue of
@@ -648,9 +724,10 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
                 if A is not None and np.array_equal(A_new, A) or np.abs(grad).max() <= floor * s:
                     break  # the last step was exact on its piece (or the gradient is round-off)
                 A = A_new
-                key = (rho, W.tobytes(), A.tobytes())
-                if key != lu_key:  # the last factorisation serves again at the same rho and pieces
-                    lu = newton.factor(A, 1.0, rho, np.flatnonzero(r > -NEAR * rho * band))
+                key = (rho, W.tobytes())
+                if key != lu_key or not lu.modify(r > 0):  # the last factorisation serves, modified
+                    lu = _Woodbury(newton.factor(A, 1.0, rho, np.flatnonzero(r > -NEAR * rho * band)),
+                                   newton.budget, G, GT, r > 0, rho)
                     lu_key = key
                     factorisations += 1
                 d = -lu.solve(grad)

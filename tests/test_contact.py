@@ -570,6 +570,38 @@ def test_the_newton_matrix_and_its_factor_equal_the_dense_product():
         assert rebuilt == (S_before is None or not np.array_equal(S_before, gram.S))
 
 
+def test_the_woodbury_solve_equals_the_modified_matrix_solve():
+    """``_Woodbury`` from the factorisation of ``I + rho G_A0^T G_A0`` solves with
+    ``I + rho G_A^T G_A`` for sets ``A`` that add gaps, drop gaps and do both, at rho = 3 and 1e4:
+    the residual against the matrix formed densely is round-off, held to 1e-10 of |r| (the plain
+    factorisation's own is eps rho |G|^2 ~ 1e-11 at rho = 1e4; measured 3.2e-12 to 6.3e-12); more
+    changed gaps than half the budget are declined and leave the solver as it was."""
+    from squirm.contact import _Gram, _Woodbury
+
+    rng = np.random.default_rng(7)
+    G = _pair_rows(rng, 40, 120)
+    GT = G.T.tocsr()
+    A0 = np.sort(rng.choice(120, 60, replace=False))
+    out = np.setdiff1d(np.arange(120), A0)
+    for rho in (3.0, 1e4):
+        gram = _Gram(G)
+        in0 = np.zeros(120, bool)
+        in0[A0] = True
+        lu = _Woodbury(gram.factor(A0, 1.0, rho), 100.0, G, GT, in0, rho)
+        for A in (A0, np.union1d(A0, out[:3]), A0[4:], np.union1d(A0[2:], out[5:7])):
+            inA = np.zeros(120, bool)
+            inA[A] = True
+            assert lu.modify(inA)
+            H = np.eye(80) + rho * (G[A].T @ G[A]).toarray()
+            r = rng.standard_normal(80)
+            assert np.abs(H @ lu.solve(r) - r).max() <= 1e-10 * np.abs(r).max()
+        C_before = lu.C.copy()
+        many = np.zeros(120, bool)
+        many[out[:51]] = True
+        many[A0] = True
+        assert not lu.modify(many) and np.array_equal(lu.C, C_before)
+
+
 def test_gauss_seidel_sweeps_keep_v_and_lower_the_dual():
     """Each projected Gauss-Seidel sweep minimises the dual ``1/2 |G^T lam|^2 - lam . (b - G V*)``
     exactly in one multiplier at a time: the multipliers stay >= 0, ``V = V* + G^T lam`` holds
