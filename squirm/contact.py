@@ -375,12 +375,19 @@ class _Gram:
             self.map, self.nnz = (pos, t, val), len(indices)
             self.U = sp.csc_matrix((self._values(A, shift, scale), indices, indptr), shape=(n, n))
             self.lu = qdldl.Solver(self.U, upper=True)
-            c = np.diff(self.lu.factors()[0].indptr) + 1.0  # the column counts of L
-            self.budget = float(c @ c) / (3.0 * c.sum())
+            self._budget = None
         else:
             self.U.data[:] = self._values(A, shift, scale)
             self.lu.update(self.U, upper=True)
         return self.lu
+
+    @property
+    def budget(self) -> float:
+        """A numeric refactorisation's cost in solves (class docstring), for the pattern made last."""
+        if self._budget is None:
+            c = np.diff(self.lu.factors()[0].indptr) + 1.0  # the column counts of L
+            self._budget = float(c @ c) / (3.0 * c.sum())
+        return self._budget
 
     def _values(self, A, shift, scale):
         """The entries of the upper triangle (``_gram_values`` of the map of ``_gram_pattern``),
@@ -401,12 +408,12 @@ class _Woodbury:
     (Sherman-Morrison-Woodbury), each column of ``Z`` solved once and kept while ``M_0`` serves.
     A gap that left makes ``S^{-1} + G_C Z`` a difference of nearly equal terms, so each solve is
     refined once with ``M`` itself (unrefined, steps of a 10,000-disk packing ended by the stall
-    rule at up to 9e-9, refined at up to 1e-10, with the same factorisations).  A step of
-    ``|C|`` new gaps costs ``|C| + 2`` solves; ``modify`` declines where ``|C|`` exceeds half the
-    factorisation's ``budget`` (``_Gram``), and a refactorisation is made instead.  At the end of
-    the augmented Lagrangian, where outer iterations at ``rho`` move a few gaps each, this halves
-    the refactorisations of a 10,000-disk step; a 300-disk step, whose refactorisation costs 6
-    solves, hardly uses it."""
+    rule at up to 9e-9, refined at up to 1e-10, with the same factorisations).  A step costs up to
+    ``|C| + 2`` solves; ``modify`` declines where that exceeds half the factorisation's ``budget``
+    (``_Gram``: its cost in solves), and a refactorisation is made instead.  At the end of the
+    augmented Lagrangian, where outer iterations at ``rho`` move a few gaps each, this halves the
+    refactorisations of a 10,000-disk step (budget 25: up to 10 gaps); a 300-disk step (budget 6)
+    only reuses its factorisation where ``A`` has not moved."""
 
     def __init__(self, lu, budget: float, G: sp.csr_matrix, GT: sp.csr_matrix, inA: np.ndarray, rho: float):
         self.lu, self.budget, self.G, self.GT, self.rho = lu, budget, G, GT, rho
@@ -415,9 +422,10 @@ class _Woodbury:
 
     def modify(self, inA: np.ndarray) -> bool:
         """Solve from now on with ``A = {inA}``; False (and nothing changed) where it differs from
-        ``A_0`` in more than ``budget / 2`` gaps."""
+        ``A_0`` in gaps ``C`` whose step, ``|C| + 2`` solves, would cost more than half a
+        refactorisation (``budget / 2``)."""
         C = np.flatnonzero(inA != self.in0)
-        if len(C) > 0.5 * self.budget:
+        if len(C) and len(C) + 2 > 0.5 * self.budget:
             return False
         G = self.G
         for k in C:
