@@ -792,8 +792,8 @@ def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_
     A loop: a connected group of the gaps (rows of ``G``) where ``|step|`` exceeds ``LOOP_FLOOR``
     of its largest entry, two gaps connected where they share a disk.  The slow directions of the
     method of multipliers at ``rho`` are the nearly self-balanced loops of a jammed packing, each
-    on a few tens of gaps and independent of the others (measured: some 20 loops of 12-29 gaps in
-    a 10,000-disk packing).  Where a loop's updates are parallel (cosine >= 0.99) and shrink by
+    on a few tens of gaps and independent of the others (measured: some 20 loops of up to 29 gaps
+    in a 10,000-disk packing).  Where a loop's updates are parallel (cosine >= 0.99) and shrink by
     ``c = |step_L| / |last_L| <= 1``, the updates ``step_L, c step_L, c^2 step_L, ...`` lead to
     ``lam_L + tau step_L`` with ``tau = c / (1 - c)`` (Aitken), stopped by the ratio test where a
     multiplier reaches 0; ``c = 1`` is a loop whose gaps cannot all hold, drifting until one of
