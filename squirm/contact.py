@@ -41,6 +41,7 @@ SWEEP_BAND = 2.0  # the start's sweeps see the gaps whose slack at V* is within 
 NEAR = 0.2  # a Newton matrix's pattern, when made, takes the gaps within 0.2 windows of entering A too
 INCONSISTENT = 1e-2  # the active-set step gives up where its last refinement moves lam_A by more than 1e-2 of it
 LOOP_FLOOR = 1e-3  # a multiplier update's entries below 1e-3 of its largest belong to no loop (_extrapolate)
+MAX_JUMP = 1e3  # a loop's Aitken jump (_extrapolate) sums at most 1e3 updates unless the ratio test bounds it
 
 
 @dataclass
@@ -357,7 +358,7 @@ class _Gram:
     unknowns, is a third of the flops' ratio, 16.7 / 37.4 / 75.6)."""
 
     def __init__(self, B: sp.csr_matrix):
-        self.B, self.S, self.lu = B, None, None
+        self.B, self.S, self.lu, self._budget = B, None, None, None
         self.slot = np.full(B.shape[0], -1)
 
     def factor(self, A: np.ndarray, shift: float, scale: float, near: np.ndarray | None = None):
@@ -406,6 +407,8 @@ class _Woodbury:
         M^{-1} r = M_0^{-1} r - Z (S^{-1} + G_C Z)^{-1} G_C M_0^{-1} r,    Z = M_0^{-1} G_C^T
 
     (Sherman-Morrison-Woodbury), each column of ``Z`` solved once and kept while ``M_0`` serves.
+    ``_Gram.factor`` refactorises its QDLDL solver in place, so a ``_Woodbury`` is valid until
+    the next ``factor`` of its ``_Gram`` only: ``project_newton`` makes a new one at each.
     A gap that left makes ``S^{-1} + G_C Z`` a difference of nearly equal terms, so each solve is
     refined once with ``M`` itself (unrefined, steps of a 10,000-disk packing ended by the stall
     rule at up to 9e-9, refined at up to 1e-10, with the same factorisations).  A step costs up to
@@ -418,7 +421,7 @@ class _Woodbury:
     def __init__(self, lu, budget: float, G: sp.csr_matrix, GT: sp.csr_matrix, inA: np.ndarray, rho: float):
         self.lu, self.budget, self.G, self.GT, self.rho = lu, budget, G, GT, rho
         self.in0, self.w, self.C = inA, rho * inA, np.empty(0, np.int64)
-        self.Z = {}
+        self.Z, self.ZC, self.cap = {}, None, None
 
     def modify(self, inA: np.ndarray) -> bool:
         """Solve from now on with ``A = {inA}``; False (and nothing changed) where it differs from
@@ -785,7 +788,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     return None, lam_f, factorisations
 
 
-def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_matrix) -> tuple:
+def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_matrix) -> tuple[np.ndarray, bool]:
     """The multipliers where the updates ``last, step`` of each loop of contacts lead, and whether
     any loop was extrapolated.
 
@@ -796,8 +799,10 @@ def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_
     in a 10,000-disk packing).  Where a loop's updates are parallel (cosine >= 0.99) and shrink by
     ``c = |step_L| / |last_L| <= 1``, the updates ``step_L, c step_L, c^2 step_L, ...`` lead to
     ``lam_L + tau step_L`` with ``tau = c / (1 - c)`` (Aitken), stopped by the ratio test where a
-    multiplier reaches 0; ``c = 1`` is a loop whose gaps cannot all hold, drifting until one of
-    them lets go, and is extrapolated only where the ratio test bounds the jump.  Each loop jumps
+    multiplier reaches 0; where ``c`` is within ``1 / MAX_JUMP`` of 1 (a loop whose gaps cannot
+    all hold, drifting until one of them lets go, or a series too slow to sum from two terms) it
+    jumps only as far as the ratio test bounds it, and a jump of 0 (a multiplier already at 0
+    and falling) is none.  Each loop jumps
     on its own: a jump along the whole update stops at the first multiplier of any loop to reach
     0, which lets one gap go per two outer iterations (a 10,000-disk packing did not end in 50)."""
     a = np.abs(step)
@@ -810,19 +815,19 @@ def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_
     order = np.argsort(label, kind="stable")
     ends = np.searchsorted(label[order], np.arange(n + 1))
     out, jumped = lam.copy(), False
-    for loop in range(n):
-        k = rows[order[ends[loop]:ends[loop + 1]]]
-        s_, l_ = step[k], last[k]
-        ss, ll = float(s_ @ s_), float(l_ @ l_)
-        if not (0 < ss <= ll and s_ @ l_ >= 0.99 * np.sqrt(ss * ll)):
+    for g in range(n):
+        k = rows[order[ends[g]:ends[g + 1]]]
+        sk, lk = step[k], last[k]
+        ss, ll = float(sk @ sk), float(lk @ lk)
+        if not (0 < ss <= ll and sk @ lk >= 0.99 * np.sqrt(ss * ll)):
             continue
-        c_ = np.sqrt(ss / ll)
-        tau = c_ / (1.0 - c_) if c_ < 1.0 else np.inf
-        dec = s_ < 0
+        c = np.sqrt(ss / ll)
+        tau = c / (1.0 - c) if c <= 1.0 - 1.0 / MAX_JUMP else np.inf
+        dec = sk < 0
         if np.any(dec):
-            tau = min(tau, float(np.min(lam[k][dec] / -s_[dec])))
-        if np.isfinite(tau):
-            out[k] = np.maximum(0.0, lam[k] + tau * s_)
+            tau = min(tau, float(np.min(lam[k][dec] / -sk[dec])))
+        if 0.0 < tau < np.inf:
+            out[k] = np.maximum(0.0, lam[k] + tau * sk)
             jumped = True
     return out, jumped
 

@@ -485,8 +485,9 @@ def test_the_newton_projection_ends_on_the_loops_of_a_10000_disk_packing():
     the jump stopped at the first multiplier of any loop to reach 0 and let one gap go per two
     outer iterations: 50 outer iterations passed at a primal residual of 1e-8, and the step fell
     back to OSQP, which ran for more than 15 minutes (13 of steps 5-19 did).  Each loop
-    extrapolated on its own, it ends within those 50 (measured: 79 factorisations, every KKT
-    residual at most 6e-12, against ``stalled_tol`` = 1e-8 here; OSQP is not run for its cost)."""
+    extrapolated on its own, the stall rule ends it well within those 50 (measured: at most 32
+    outer iterations, 46 factorisations, every KKT residual at most 3.7e-12, against
+    ``stalled_tol`` = 1e-8 here; OSQP is not run for its cost)."""
     from pathlib import Path
 
     d = np.load(Path(__file__).parent / "reference" / "contact_qp_lattice_10000_loops.npz")
@@ -500,40 +501,61 @@ def test_the_newton_projection_ends_on_the_loops_of_a_10000_disk_packing():
 
 
 def test_each_loop_of_contacts_is_extrapolated_on_its_own():
-    """``_extrapolate`` on five loops of gaps with no disk in common (triangles of disks): one whose
-    updates shrink by c = 1/2 (summed: ``lam + step``), two that drift (c = 1) until their first
-    multiplier reaches 0 (at tau = 2 and 6), one whose updates turned (left as it is) and one that
-    drifts with no multiplier falling (unbounded: left as it is).  The first three jump in the
-    same call, each to its own limit, where a jump along the whole update stops at the first zero
-    of any loop (tau = 2: one gap let go); entries below ``LOOP_FLOOR`` of the largest belong to
-    no loop and stay.  Where no loop's updates are parallel, nothing moves."""
+    """``_extrapolate`` on loops of gaps with no disk in common (triangles of disks, their rows
+    interleaved, a wall row on one of them): one whose updates shrink by c = 1/2 (summed:
+    ``lam + step``), two that drift (c = 1) until their first multiplier reaches 0 (at tau = 2
+    and 6), one whose updates turned, one that drifts with no multiplier falling (unbounded), one
+    that grows (c > 1) and one at c = 1 - 1e-6 with no multiplier falling (more than ``MAX_JUMP``
+    updates): the first three jump in the same call, each to its own limit, the others stay.  A
+    jump along the whole update stops at the first zero of any loop (tau = 2: one gap let go).  A
+    falling multiplier below ``LOOP_FLOOR`` of the largest update belongs to no loop and stays;
+    a loop whose ratio test gives tau = 0 (a multiplier at 0 and falling) is no jump."""
     import scipy.sparse as sp
 
     from squirm.contact import LOOP_FLOOR, _extrapolate
 
-    pairs = [(3 * t + i, 3 * t + j) for t in range(5) for i, j in ((0, 1), (1, 2), (0, 2))] + [(15, 16)]
+    tri = [(3 * t + i, 3 * t + j) for t in range(7) for i, j in ((0, 1), (1, 2), (0, 2))]
+    perm = np.random.default_rng(0).permutation(len(tri) + 2)  # rows interleaved across loops
     rows, cols, vals = [], [], []
-    for k, (i, j) in enumerate(pairs):
-        rows += [k] * 4
+    for k, (i, j) in enumerate(tri):
+        rows += [perm[k]] * 4
         cols += [2 * i, 2 * i + 1, 2 * j, 2 * j + 1]
         vals += [-1.0, 0.0, 1.0, 0.0]
-    G = sp.csr_matrix((vals, (rows, cols)), shape=(len(pairs), 34))
-    lam = np.array([1.0, 2.0, 3.0, 1.0, 2.0, 3.0, 3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 5.0])
-    step = np.array([0.4, 0.2, 0.2, -0.5, 0.1, -0.2, -0.5, 0.1, 0.1,
-                     0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.5 * LOOP_FLOOR * 0.5])
-    last = step.copy()
-    last[:3] *= 2.0               # c = 1/2: tau = c / (1 - c) = 1
-    last[9:12] = [0.3, -0.3, 0.3]  # turned: cosine 1/3
+    wall, lone = perm[len(tri)], perm[len(tri) + 1]
+    rows += [wall, lone, lone]  # a wall row on disk 0 (loop 0), and a pair of two free disks
+    cols += [1, 2 * 21, 2 * 22]
+    vals += [1.0, -1.0, 1.0]
+    G = sp.csr_matrix((vals, (rows, cols)), shape=(len(tri) + 2, 46))
+    lam_t = np.array([1.0, 2.0, 3.0, 1.0, 2.0, 3.0, 3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
+                      1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2.0, 5.0])
+    step_t = np.array([0.4, 0.2, 0.2, -0.5, 0.1, -0.2, -0.5, 0.1, 0.1, 0.3, 0.3, 0.3, 0.2, 0.2, 0.2,
+                       0.3, 0.2, 0.2, 0.2, 0.3, 0.1, 0.2, -0.5 * LOOP_FLOOR * 0.5])
+    last_t = step_t.copy()
+    last_t[[0, 1, 2, 21]] *= 2.0             # loop 0 and its wall row: c = 1/2, tau = 1
+    last_t[9:12] = [0.3, -0.3, 0.3]          # loop 3 turned: cosine 1/3
+    last_t[15:18] *= 0.5                     # loop 5 grows: c = 2
+    last_t[18:21] *= 1.0 + 1e-6              # loop 6: c = 1 - 1e-6, nothing falls
+    lam, step, last = (np.empty_like(lam_t) for _ in range(3))
+    for a, b in ((lam, lam_t), (step, step_t), (last, last_t)):
+        a[perm] = b
+    out_t = np.empty_like(lam_t)
     out, jumped = _extrapolate(lam, step, last, G)
+    out_t[:] = out[perm]
     assert jumped
-    assert np.array_equal(out[:3], lam[:3] + step[:3])
-    assert np.array_equal(out[3:6], np.maximum(0.0, lam[3:6] + 2.0 * step[3:6])) and out[3] == 0.0
-    assert np.array_equal(out[6:9], np.maximum(0.0, lam[6:9] + 6.0 * step[6:9])) and out[6] == 0.0
-    assert np.array_equal(out[9:], lam[9:])
-    assert np.min(lam[step < 0] / -step[step < 0]) == 2.0  # the whole update's jump: the second loop's zero
+    assert np.array_equal(out_t[[0, 1, 2, 21]], lam_t[[0, 1, 2, 21]] + step_t[[0, 1, 2, 21]])
+    assert np.array_equal(out_t[3:6], np.maximum(0.0, lam_t[3:6] + 2.0 * step_t[3:6])) and out_t[3] == 0.0
+    assert np.array_equal(out_t[6:9], np.maximum(0.0, lam_t[6:9] + 6.0 * step_t[6:9])) and out_t[6] == 0.0
+    assert np.array_equal(out_t[9:21], lam_t[9:21]) and out_t[22] == lam_t[22]
+    assert np.min(lam_t[step_t < -1e-3] / -step_t[step_t < -1e-3]) == 2.0  # the whole update's jump
     turned = np.where(np.arange(len(step)) % 2 == 0, step, -step)
     out, jumped = _extrapolate(lam, step, turned, G)
     assert not jumped and np.array_equal(out, lam)
+    at_zero = lam.copy()
+    at_zero[perm[3]] = 0.0  # loop 1's falling multiplier already at 0: tau = 0
+    only = np.zeros_like(step)
+    only[perm[3:6]] = step_t[3:6]
+    out, jumped = _extrapolate(at_zero, only, only, G)
+    assert not jumped and np.array_equal(out, at_zero)
 
 
 def _pair_rows(rng, n: int, m: int):

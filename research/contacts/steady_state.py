@@ -1,7 +1,8 @@
 """Steady-state steps at 10,000 disks: 20 steps of ``benchmarks/contacts.py``'s free swimmers at
 60 % (a shaken lattice or the compression, seed 0), each projection's factorisations, outer
-iterations (counted as the calls of ``squirm.contact._kkt``: one per outer iteration, one more
-where an active-set step ends it), CPU time and largest KKT residual, one line a step.
+iterations (at most the calls of ``squirm.contact._kkt``: one per outer iteration, one more for
+each active-set try that reaches a set with no wrong signs), CPU time and largest KKT residual,
+one line a step.  The trajectory is the current code's own (its steps through ``Contacts``).
 
 Usage: ``OMP_NUM_THREADS=1 python research/contacts/steady_state.py lattice | compression [N] [STEPS]``
 (the outputs ``outer_10000_{lattice,compression}_<commit>.txt`` list steps 5-19 and 0-19).
@@ -44,9 +45,9 @@ def main(placement: str, n: int = 10000, steps: int = 20):
         calls[0] = 0
         t0 = time.process_time()
         V, lam, f = C.project_newton(v.ravel(), gaps)
-        t = time.process_time() - t0
+        t, outer = time.process_time() - t0, calls[0]
         k = max(C.kkt_residuals(v.ravel(), gaps, V, lam).values()) if V is not None else np.inf
-        print(s, "f", f, "outer<=", calls[0], f"{t * 1e3:.0f} ms", f"kkt {k:.0e}", flush=True)
+        print(s, "f", f, "outer<=", outer, f"{t * 1e3:.0f} ms", f"kkt {k:.0e}", flush=True)
         V = C.Contacts(h=h)(box, Particles(x, theta, 1.0, R), v, dt)  # the step as the benchmark takes it
         x, _ = box.wrap(x + dt * V)
         theta = theta + np.sqrt(2 * dt) * rng.standard_normal(n)
