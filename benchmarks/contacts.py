@@ -17,7 +17,7 @@ difference of the projected velocities from ``osqp``'s and the KKT residuals of 
 margin at the same h/R as the table (0.207), dt scaled with R (``alpha/2 dt = 0.51 R``, the
 table's dt 0.02), placed by the compression (``compressed_placement``), ``--steps`` steps timed
 after ``--warmup`` steps taken (default 5: the shaken lattice starts with few contacts, and its
-300 disks need 1-2 factorisations at steps 0-1 against 25-45 from step 5 on): median seconds,
+300 disks need 1-2 factorisations at steps 0-1 against 29-49 at steps 5-19): median seconds,
 factorisations, active gaps, and the exponent of the growth.  Times are wall clock and the
 process's CPU time (``time.process_time``, less sensitive to a loaded machine); ``fallbacks``
 counts the projections the Newton method left to OSQP.  ``--repeat k``: each Newton projection is

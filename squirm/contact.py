@@ -352,10 +352,11 @@ class _Gram:
     ``B = G_A^T``), factorised by QDLDL (``LDL^T``, AMD order).  The pattern of ``I + B_S^T B_S``
     is ordered and analysed once; a subset of ``S`` then refactorises numerically only, its rows
     outside ``A`` entering with weight 0.  A row outside ``S`` joins ``S``, and the pattern is
-    made again.  ``budget``: a numeric refactorisation's cost in solves with the factor,
-    ``sum_j c_j^2 / (3 sum_j c_j)`` from the column counts ``c_j`` of ``L`` (its flops over a
-    solve's; the measured ratio of the two times, 5.9 / 12.8 / 20.2 at 600 / 4,000 / 20,000
-    unknowns, is a third of the flops' ratio, 16.7 / 37.4 / 75.6)."""
+    made again.  ``budget``: a numeric refactorisation's cost in solves with the factor, estimated
+    as ``sum_j c_j^2 / (3 sum_j c_j)`` from the column counts ``c_j`` of ``L``: ``sum c_j^2 /
+    sum c_j`` is the factorisation's flops per entry of ``L`` (16.7 / 37.4 / 75.6 at 600 / 4,000 /
+    20,000 unknowns), and the measured time of a refactorisation over a solve's was a third of it
+    or a little less (5.9 / 12.8 / 20.2)."""
 
     def __init__(self, B: sp.csr_matrix):
         self.B, self.S, self.lu, self._budget = B, None, None, None
@@ -410,13 +411,14 @@ class _Woodbury:
     ``_Gram.factor`` refactorises its QDLDL solver in place, so a ``_Woodbury`` is valid until
     the next ``factor`` of its ``_Gram`` only: ``project_newton`` makes a new one at each.
     A gap that left makes ``S^{-1} + G_C Z`` a difference of nearly equal terms, so each solve is
-    refined once with ``M`` itself (unrefined, steps of a 10,000-disk packing ended by the stall
-    rule at up to 9e-9, refined at up to 1e-10, with the same factorisations).  A step costs up to
+    refined once with ``M`` itself (on three steps of a 10,000-disk packing the stall rule ended
+    them at 9e-9, 2e-9 and 2e-12 unrefined, at 2e-12, 1e-10 and 9e-11 refined, with about the
+    same factorisations).  A step costs up to
     ``|C| + 2`` solves; ``modify`` declines where that exceeds half the factorisation's ``budget``
     (``_Gram``: its cost in solves), and a refactorisation is made instead.  At the end of the
     augmented Lagrangian, where outer iterations at ``rho`` move a few gaps each, this halves the
-    refactorisations of a 10,000-disk step (budget 25: up to 10 gaps); a 300-disk step (budget 6)
-    only reuses its factorisation where ``A`` has not moved."""
+    refactorisations of a 10,000-disk step (budget about 25: up to 10 gaps); at 300 disks (budget
+    5-11: up to 1-3 gaps) it takes some steps and the time stays as it was."""
 
     def __init__(self, lu, budget: float, G: sp.csr_matrix, GT: sp.csr_matrix, inA: np.ndarray, rho: float):
         self.lu, self.budget, self.G, self.GT, self.rho = lu, budget, G, GT, rho
@@ -795,7 +797,7 @@ def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_
     A loop: a connected group of the gaps (rows of ``G``) where ``|step|`` exceeds ``LOOP_FLOOR``
     of its largest entry, two gaps connected where they share a disk.  The slow directions of the
     method of multipliers at ``rho`` are the nearly self-balanced loops of a jammed packing, each
-    on a few tens of gaps and independent of the others (measured: some 20 loops of up to 29 gaps
+    on a few tens of gaps and independent of the others (measured: some 20 loops of up to 26 gaps
     in a 10,000-disk packing).  Where a loop's updates are parallel (cosine >= 0.99) and shrink by
     ``c = |step_L| / |last_L| <= 1``, the updates ``step_L, c step_L, c^2 step_L, ...`` lead to
     ``lam_L + tau step_L`` with ``tau = c / (1 - c)`` (Aitken), stopped by the ratio test where a
