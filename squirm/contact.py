@@ -413,9 +413,9 @@ class _Woodbury:
     A gap that left makes ``S^{-1} + G_C Z`` a difference of nearly equal terms, so each solve is
     refined once with ``M`` itself (on three steps of a 10,000-disk packing the stall rule ended
     them at 9e-9, 2e-9 and 2e-12 unrefined, at 2e-12, 1e-10 and 9e-11 refined, with about the
-    same factorisations).  A step costs up to
-    ``|C| + 2`` solves; ``modify`` declines where that exceeds half the factorisation's ``budget``
-    (``_Gram``: its cost in solves), and a refactorisation is made instead.  At the end of the
+    same factorisations).  A step costs up to ``|C| + 2`` solves; ``modify`` declines where that
+    exceeds half the factorisation's ``budget`` (``_Gram``: its cost in solves), and a
+    refactorisation is made instead.  At the end of the
     augmented Lagrangian, where outer iterations at ``rho`` move a few gaps each, this halves the
     refactorisations of a 10,000-disk step (budget about 25: up to 10 gaps); at 300 disks (budget
     5-11: up to 1-3 gaps) it takes some steps and the time stays as it was."""
@@ -804,9 +804,9 @@ def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_
     multiplier reaches 0; where ``c`` is within ``1 / MAX_JUMP`` of 1 (a loop whose gaps cannot
     all hold, drifting until one of them lets go, or a series too slow to sum from two terms) it
     jumps only as far as the ratio test bounds it, and a jump of 0 (a multiplier already at 0
-    and falling) is none.  Each loop jumps
-    on its own: a jump along the whole update stops at the first multiplier of any loop to reach
-    0, which lets one gap go per two outer iterations (a 10,000-disk packing did not end in 50)."""
+    and falling) is none.  Each loop jumps on its own: a jump along the whole update stops at the
+    first multiplier of any loop to reach 0, which lets one gap go per two outer iterations (a
+    10,000-disk packing did not end in 50)."""
     a = np.abs(step)
     if not a.max(initial=0.0) > 0:
         return lam, False

@@ -441,9 +441,10 @@ def test_the_newton_projection_ends_where_a_loop_of_contacts_stalls_it():
     triangular lattice), a nearly self-balanced loop of contacts: OSQP itself ends at primal
     7.8e-12 after 50,950 iterations.  The Newton method ends either at 1e-13 or by its stall rule
     (``stalled_tol``; the path depends on the round-off and the extrapolation: measured ends at
-    8.1e-15, 6.5e-12 and 7.1e-13) instead of falling back to OSQP.  On such a loop V is known to
-    the residual over the loop's small singular value only, so OSQP's V is held to 1e-9 (measured
-    2.0e-10 from the 8.1e-15 and 7.1e-13 ends, 8.7e-12 from the 6.5e-12 one)."""
+    8.1e-15, 6.5e-12, 7.1e-13 and 1.6e-16) instead of falling back to OSQP.  On such a loop V is
+    known to the residual over the loop's small singular value only, so OSQP's V is held to 1e-9
+    (measured 2.0e-10 from the 8.1e-15, 7.1e-13 and 1.6e-16 ends, 8.7e-12 from the 6.5e-12 one:
+    OSQP's own V is the less accurate there)."""
     gaps, Vs, V, _, k = _stored_qp("contact_qp_lattice_300_stall.npz")
     assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-10
     assert k["stationarity"] <= 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(gaps.b).max())
