@@ -240,18 +240,20 @@ def _line_search(Vd, dd, r, q, rho):  # pragma: no cover - compiled
     ``t_k = r_k / q_k`` if ``q_k > 0 < r_k``, from ``t_k`` on if ``q_k < 0 > r_k``, always if
     ``q_k < 0 <= r_k``.  On a piece ``psi = a + c t`` with ``a = Vd - sum_on q_k r_k / rho``,
     ``c = dd + sum_on q_k^2 / rho``; through the breakpoints in increasing order, ``(a, c)``
-    updated at each, the root is ``-a / c`` on the first piece whose right end has ``psi >= 0``;
-    only the breakpoints below an upper bound of the root are sorted."""
+    updated at each, the root is ``-a / c`` on the first piece whose right end has ``psi >= 0``.
+    Only the breakpoints below an upper bound of the root are kept, in a binary heap (the root is
+    mostly within the first few of some hundreds), and the loops over the terms select rather
+    than branch (their signs are random, and mispredicted branches were most of the time)."""
     m = len(r)
     a0, c0, up = Vd, dd, -Vd
     for k in range(m):
-        if q[k] > 0.0 and r[k] > 0.0:
-            a0 -= q[k] * r[k] / rho
-            c0 += q[k] * q[k] / rho
-            up += q[k] * r[k] / rho
-        elif q[k] < 0.0 and r[k] >= 0.0:
-            a0 -= q[k] * r[k] / rho
-            c0 += q[k] * q[k] / rho
+        qk, rk = q[k], r[k]
+        falls = (qk > 0.0) & (rk > 0.0)
+        on = falls | ((qk < 0.0) & (rk >= 0.0))
+        qr = qk * rk / rho
+        a0 -= qr if on else 0.0
+        c0 += qk * qk / rho if on else 0.0
+        up += qr if falls else 0.0
     # the terms that only switch off contribute >= -q_k r_k / rho and the others >= 0, so the
     # root is at most t_up = (sum_{q_k > 0 < r_k} q_k r_k / rho - Vd) / dd: later breakpoints are left out
     t_up = up / dd
@@ -259,22 +261,41 @@ def _line_search(Vd, dd, r, q, rho):  # pragma: no cover - compiled
     kk = np.empty(m, np.int64)
     nb = 0
     for k in range(m):
-        if (q[k] > 0.0 and r[k] > 0.0) or (q[k] < 0.0 and r[k] < 0.0):
-            t = r[k] / q[k]
-            if t <= t_up:
-                tk[nb] = t
-                kk[nb] = k
-                nb += 1
-    order = np.argsort(tk[:nb])
+        qk, rk = q[k], r[k]
+        t = rk / qk
+        keep = (((qk > 0.0) & (rk > 0.0)) | ((qk < 0.0) & (rk < 0.0))) & (t <= t_up)
+        tk[nb], kk[nb] = t, k
+        nb += 1 if keep else 0
+    for i in range(nb // 2 - 1, -1, -1):
+        _sift_down(tk, kk, i, nb)
     a, c = a0, c0
-    for u in order:
-        t, k = tk[u], kk[u]
+    while nb > 0:
+        t, k = tk[0], kk[0]  # the smallest breakpoint left
         if a + c * t >= 0.0:  # psi at the right end of this piece
             break
         sign = 1.0 if q[k] < 0.0 else -1.0  # +1: the term comes on
         a -= sign * q[k] * r[k] / rho
         c += sign * q[k] * q[k] / rho
+        nb -= 1
+        tk[0], kk[0] = tk[nb], kk[nb]
+        _sift_down(tk, kk, 0, nb)
     return -a / c
+
+
+@numba.njit(cache=True, inline="always")
+def _sift_down(t, k, i, n):  # pragma: no cover - compiled
+    """Restore the heap order (``t[parent] <= t[child]``) of ``t[:n]`` below ``i``, ``k`` moved alike."""
+    while True:
+        c = 2 * i + 1
+        if c >= n:
+            return
+        if c + 1 < n and t[c + 1] < t[c]:
+            c += 1
+        if t[c] >= t[i]:
+            return
+        t[i], t[c] = t[c], t[i]
+        k[i], k[c] = k[c], k[i]
+        i = c
 
 
 @numba.njit(cache=True)
@@ -551,7 +572,7 @@ def _gauss_seidel(indptr, indices, data, b, rows, V, lam, sweeps):  # pragma: no
 
 
 def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarray, max_iter: int, tol: float,
-                delta: float = 1e-12):
+                delta: float = 1e-12, whole: tuple | None = None):
     """Primal-dual active-set steps on the dual (semismooth Newton on ``min(lam, G V - b) = 0``):
     from ``A = {lam0 > 0} u {G V(lam0) < b}``, solve the projection onto ``G_A V = b_A``,
 
@@ -574,10 +595,25 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     away, so it stops (returns None) as soon as the count of wrong signs (negative multipliers,
     violated gaps) fails to fall below its smallest so far, where ``A`` would exceed the ``2N``
     rank of ``G``, or after ``max_iter`` steps; its result is returned only where every KKT
-    residual (``kkt_residuals``) is ``<= tol``.  Returns ``(V, lam)`` or None, and the
-    factorisations made."""
+    residual (``kkt_residuals``) is ``<= tol``.  ``whole = (G_all, b_all, W)``: ``G, b, lam0``
+    are the rows ``W`` of a larger set of gaps (the working set of ``project_newton``), the steps
+    look for violated gaps among them only, and the KKT residuals are those of the whole set
+    (``lam = 0`` outside ``W``), one product with ``G_all`` for each result checked.  Returns
+    ``(V, lam)`` (``lam`` on the whole set) or None, and the factorisations made."""
+
+    def checked(V, lam, r):
+        """``(V, lam)`` on the whole set where its KKT residuals (``r``: the stationarity
+        residual) are all ``<= tol``, else None."""
+        if whole is not None:
+            Gw, bw, W = whole
+            lam_w = np.zeros(len(bw))
+            lam_w[W] = lam
+            lam, w_all, b_all = lam_w, Gw @ V - bw, bw
+        else:
+            w_all, b_all = G @ V - b, b
+        return (V, lam) if max(_kkt(w_all, lam, r, Vs, b_all).values()) <= tol else None
+
     lam0 = np.asarray(lam0, float)
-    gaps = Gaps(G, b, np.empty(0))  # for kkt_residuals
     V = _velocities(Vs, G, lam0)
     w = G @ V - b
     inA = (lam0 > 0) | (w < 0)
@@ -587,10 +623,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         if len(A) > len(Vs):
             break
         if not len(A):  # no gap held: V* itself, if it is feasible
-            V, lam = Vs.copy(), np.zeros(len(b))
-            if max(kkt_residuals(Vs, gaps, V, lam).values()) <= tol:
-                return (V, lam), made
-            break
+            return checked(Vs.copy(), np.zeros(len(b)), np.zeros(len(Vs))), made
         GA = G[A]
         GAt = GA.T.tocsr()
         d = delta * (1.0 + float(GA.multiply(GA).sum(1).max()))  # the largest diagonal entry, |G_k|^2
@@ -610,9 +643,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         bad = np.where(inA, lam < 0, w < 0)
         n_bad = int(bad.sum())
         if n_bad == 0:
-            if max(_kkt(w, lam, V - Vs - GAt @ x, Vs, b).values()) <= tol:
-                return (V, lam), made
-            break
+            return checked(V, lam, V - Vs - GAt @ x), made
         if n_bad >= wrong:
             break
         wrong = n_bad
@@ -657,7 +688,8 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     Start: ``sweeps`` projected Gauss-Seidel sweeps on the dual (``_gauss_seidel``, over the gaps
     whose slack at ``V*`` is within ``SWEEP_BAND`` windows of the working set below), from
     ``lam = 0``.  Then up to ``active_steps`` active-set steps
-    (``_active_set``) from there: at small steps, where few gaps meet, these end it.  Where they
+    (``_active_set``, on the working set below, the result checked on all gaps) from there: at
+    small steps, where few gaps meet, these end it.  Where they
     do not, the augmented Lagrangian method with a semismooth Newton inner solve goes on from the
     sweeps' multipliers, and after each outer iteration whose KKT residual is at most
     ``polish_at`` the active-set steps are tried again from its multipliers (the sweeps and the
@@ -711,12 +743,19 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
     if lam0 is None and sweeps:
         rows = np.flatnonzero(Gf @ Vs - bf < SWEEP_BAND * band)
         _gauss_seidel(Gf.indptr, Gf.indices, Gf.data, bf, rows, Vs.copy(), lam_f, sweeps)
-    done, factorisations = _active_set(Vs, Gf, bf, lam_f, active_steps, tol)
-    if done:
-        return done[0], done[1], factorisations
     V = _velocities(Vs, Gf, lam_f)
     W = np.flatnonzero((Gf @ V - bf < band) | (lam_f > 0))
+
+    def on_all(lam_W):
+        """The multipliers of all gaps from those of ``W`` (0 outside it)."""
+        out = np.zeros(len(bf))
+        out[W] = lam_W
+        return out
+
     G, b, lam = Gf[W], bf[W], lam_f[W]
+    done, factorisations = _active_set(Vs, G, b, lam, active_steps, tol, whole=(Gf, bf, W))
+    if done:
+        return done[0], done[1], factorisations
     GT = G.T.tocsr()
     newton = _Gram(G)
     rho_max = rho
@@ -762,23 +801,22 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
         lam_new = np.maximum(0.0, lam + rho * (b - GV))
         step = lam_new - lam
         lam = lam_new
-        lam_f[:] = 0.0
-        lam_f[W] = lam
-        k = _kkt(w_f, lam_f, V - Vs - GT @ lam, Vs, bf)  # w_f: the slacks at this V, from the check of W
+        # the KKT residuals of all gaps from those of W: outside it lam = 0 and no gap is violated
+        k = _kkt(w_f[W], lam, V - Vs - GT @ lam, Vs, bf)  # w_f: the slacks at this V, from the check of W
         res = max(k["primal"], k["dual"], k["complementarity"])
         if res <= tol and k["stationarity"] <= max(tol, floor * s):
-            return V, lam_f, factorisations
+            return V, on_all(lam), factorisations
         if res <= polish_at:  # tried again once the residual has fallen tenfold
             polish_at = 0.1 * res
-            done, made = _active_set(Vs, Gf, bf, lam_f, active_steps, tol)
+            done, made = _active_set(Vs, G, b, lam, active_steps, tol, whole=(Gf, bf, W))
             factorisations += made
             if done:
                 return done[0], done[1], factorisations
         best, stall = (res, 0) if res <= 0.1 * best else (best, stall + 1)
         if res <= stalled_tol and k["stationarity"] <= max(stalled_tol, floor * s):
             if stall >= 10:
-                return V, lam_f, factorisations
-            within = V, lam_f.copy()
+                return V, on_all(lam), factorisations
+            within = V, on_all(lam)
         if rho == rho_max and last is not None and len(last) == len(step):
             lam, jumped = _extrapolate(lam, step, last, G)
             last = None if jumped else step
@@ -787,7 +825,7 @@ def project_newton(Vs: np.ndarray, gaps: Gaps, rho: float = 1e4, rho0: float = 3
         rho = min(rho * growth, rho_max)
     if within is not None:  # max_outer passed, the last iterate within stalled_tol
         return within[0], within[1], factorisations
-    return None, lam_f, factorisations
+    return None, on_all(lam), factorisations
 
 
 def _extrapolate(lam: np.ndarray, step: np.ndarray, last: np.ndarray, G: sp.csr_matrix) -> tuple[np.ndarray, bool]:
