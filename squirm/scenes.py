@@ -496,7 +496,7 @@ def scene_from_file(run: Run, t_end: float | None = None, steps: int | None = No
     """
     par = dict(run.parameters)
     if par.get("scene") not in SCENES:
-        raise InputError("--resume", f"the file does not name a scene (scene = {par.get('scene')!r})")
+        raise InputError("--resume", f"{run.path}: the file does not name a scene (scene = {par.get('scene')!r})")
     cast = {"int": int, "float": float, "str": str, "int | None": int, "float | None": float,
             "int | str": lambda v: int(v) if str(v).lstrip("-").isdigit() else str(v)}  # a mesh-free run keeps "auto"
     kw = {}
@@ -514,12 +514,12 @@ def scene_from_file(run: Run, t_end: float | None = None, steps: int | None = No
     c = check_common(c, particles=False)
     box = run.box
     if not all(math.isfinite(v) and v > 0 for v in (box.Lx, box.Ly)):  # e.g. a truncated file read as zeros
-        raise InputError("--resume", f"the file's box is damaged (edges {box.Lx:g} x {box.Ly:g})")
+        raise InputError("--resume", f"{run.path}: the file's box is damaged (edges {box.Lx:g} x {box.Ly:g})")
     x0, theta0 = run.initial_configuration
     try:
         check_configuration(box, np.asarray(x0, dtype=float).reshape(-1, 2), c.radius, c.margin)
     except PlacementError as e:
-        raise InputError("--resume", f"the file's initial configuration is damaged: {e}") from None
+        raise InputError("--resume", f"{run.path}: the file's initial configuration is damaged: {e}") from None
     P = Particles(x0, theta0, run.alpha, c.radius, beta=c.beta)
     for k in ("scene", "h", "dx", "n_dof", "solver_backend", "element_used", "mu", "n_particles", "code_version"):
         par.pop(k, None)

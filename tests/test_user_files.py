@@ -236,7 +236,8 @@ def test_a_run_whose_parameters_were_altered_is_refused_on_resume(tmp_path, real
 def test_resume_refuses_a_zeroed_box_or_initial_configuration(tmp_path, real_run, what):
     """A file cut short can read its box edges or its initial positions as zeros (found by
     test_any_hdf5_file: a pair file cut at 95 % resumed into a mesh of zero size and a
-    traceback).  Resume says which is damaged, in one line, exit 2."""
+    traceback).  Resume says which is damaged, and of which file, in one line, exit 2 (the file's
+    name was missing there; test_any_hdf5_file found that too)."""
     f = tmp_path / "run.h5"
     f.write_bytes(real_run.read_bytes())
     with h5py.File(f, "a") as h:
@@ -245,5 +246,6 @@ def test_resume_refuses_a_zeroed_box_or_initial_configuration(tmp_path, real_run
         else:
             h["particles/squirmers/initial/position"][...] = 0.0
     rc, err = _run(["run", "--resume", f, "--quiet"])
-    _refused_or_ok(rc, err, record=False)
+    lines = _refused_or_ok(rc, err, record=False)
     assert rc == 2 and ("box is damaged" in err if what == "box" else "initial configuration is damaged" in err)
+    assert str(f) in lines[0]
