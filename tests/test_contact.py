@@ -401,6 +401,36 @@ def test_the_line_search_finds_the_root_of_the_directional_derivative(seed):
     assert t > 0 and abs(psi(t, Vd)) <= 1e-12 * scale
 
 
+@pytest.mark.parametrize("ties", [False, True])
+def test_the_line_search_passes_many_breakpoints_in_order(ties):
+    """The root far out along the direction (``Vd`` large and negative, so ``psi`` climbs through
+    hundreds of breakpoints before it reaches 0; with ``ties``, the breakpoints in groups of equal
+    values): ``_line_search`` takes them from its heap in increasing order, so its root is the one
+    found by sorting all of them (a direct evaluation of each piece), to round-off, and psi is 0
+    there."""
+    from squirm.contact import _line_search
+
+    rng = np.random.default_rng(3)
+    m, rho, dd = 2000, 30.0, 0.5
+    r, q = rng.uniform(0.1, 1.0, m), rng.uniform(0.1, 1.0, m)  # all switch off at t_k = r_k / q_k
+    if ties:
+        q = r / np.repeat(rng.uniform(0.1, 10.0, m // 8), 8)
+    t_k = np.sort(r / q)
+
+    def psi(t, Vd):
+        return Vd + t * dd - q @ np.maximum(0.0, r - t * q) / rho
+
+    Vd = -psi(t_k[m // 2], 0.0) + 1e-3  # the root just before the median breakpoint
+    t = _line_search(Vd, dd, r, q, rho)
+    passed = int(np.sum(t_k < t))
+    assert 0.4 * m < passed < 0.6 * m
+    k = np.searchsorted(t_k, t)  # the piece [t_k[k-1], t_k[k]] of the root, its line through both ends
+    lo, hi = t_k[k - 1], t_k[k]
+    t_ref = lo - psi(lo, Vd) * (hi - lo) / (psi(hi, Vd) - psi(lo, Vd))
+    scale = abs(Vd) + dd * t + np.abs(q) @ (np.abs(r) + t * np.abs(q)) / rho
+    assert abs(t - t_ref) <= 1e-12 * t_ref and abs(psi(t, Vd)) <= 1e-12 * scale
+
+
 @pytest.mark.parametrize("solver, project",
                          [("uzawa", project_uzawa), ("osqp", project_osqp), ("newton", project_newton)])
 def test_each_contact_solver_is_the_one_that_runs(solver, project):
@@ -714,6 +744,35 @@ def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
         assert np.abs(V - Vo).max() <= 1e-10 * np.abs(Vo).max()
     elif done is not None:
         assert max(kkt_residuals(v.ravel(), g, *done).values()) <= 1e-13
+
+
+def test_the_active_set_step_on_a_working_set_is_checked_on_all_gaps():
+    """``_active_set(..., whole=(G, b, W))`` on 300 disks at 38 %, dt 0.02: on a working set that
+    holds every gap of the solution it returns the projection onto all the gaps, its multipliers
+    on all of them (0 outside ``W``), equal to the one computed on all the gaps; on a working set
+    without a gap the answer violates, it returns nothing, since its KKT residuals are those of
+    all the gaps."""
+    from squirm.contact import _active_set
+
+    rng = np.random.default_rng(7)
+    box, R, h, dt = Box(), 0.02, 0.004, 0.02
+    x = random_placement(box, 300, R, h, rng)
+    th = rng.uniform(0, 2 * np.pi, 300)
+    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
+    g = near_gaps(box, x, R, v, dt, h)
+    G, b, Vs = g.G.tocsr(), g.b, v.ravel()
+    (V, lam), _ = _active_set(Vs, G, b, np.zeros(len(b)), 6, 1e-13)
+    W = np.flatnonzero((G @ Vs - b < 0.5 * np.abs(Vs).max()) | (lam > 0))
+    assert len(W) < len(b) and np.all(np.isin(np.flatnonzero(lam > 0), W))
+    done, _ = _active_set(Vs, G[W], b[W], np.zeros(len(W)), 6, 1e-13, whole=(G, b, W))
+    Vw, lam_w = done
+    assert len(lam_w) == len(b) and np.all(lam_w[np.setdiff1d(np.arange(len(b)), W)] == 0)
+    assert max(kkt_residuals(Vs, g, Vw, lam_w).values()) <= 1e-13
+    assert np.abs(Vw - V).max() <= 1e-12 * np.abs(V).max()
+    k = np.flatnonzero(lam > 0)[0]  # an active gap left out of the working set
+    Wk = np.setdiff1d(W, [k])
+    done, _ = _active_set(Vs, G[Wk], b[Wk], np.zeros(len(Wk)), 6, 1e-13, whole=(G, b, Wk))
+    assert done is None
 
 
 def test_the_active_set_step_does_not_return_an_infeasible_v_star():
