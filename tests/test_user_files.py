@@ -248,4 +248,4 @@ def test_resume_refuses_a_zeroed_box_or_initial_configuration(tmp_path, real_run
     rc, err = _run(["run", "--resume", f, "--quiet"])
     lines = _refused_or_ok(rc, err, record=False)
     assert rc == 2 and ("box is damaged" in err if what == "box" else "initial configuration is damaged" in err)
-    assert str(f) in lines[0]
+    assert str(f) in lines[0] and (what != "box" or "warning" not in err)  # the reader divided by the zero edges
