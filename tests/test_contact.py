@@ -771,8 +771,47 @@ def test_the_active_set_step_on_a_working_set_is_checked_on_all_gaps():
     assert np.abs(Vw - V).max() <= 1e-12 * np.abs(V).max()
     k = np.flatnonzero(lam > 0)[0]  # an active gap left out of the working set
     Wk = np.setdiff1d(W, [k])
+    (V_Wk, _), _ = _active_set(Vs, G[Wk], b[Wk], np.zeros(len(Wk)), 6, 1e-13)
+    assert G[k] @ V_Wk - b[k] < -1e-3  # the working set's own answer violates gap k ...
     done, _ = _active_set(Vs, G[Wk], b[Wk], np.zeros(len(Wk)), 6, 1e-13, whole=(G, b, Wk))
-    assert done is None
+    assert done is None  # ... and the check on all gaps refuses it
+
+
+def test_the_newton_projection_ends_where_its_working_set_grows():
+    """A narrow window (0.02 of max|V*|, no sweeps; 300 disks at 38 %, dt 0.1, seed 2): the first
+    working set misses gaps the projection makes active, so the inner solve's check of all gaps
+    brings ``W`` up to date (from 485 to 610 gaps in four steps when measured) and the outer iteration's KKT
+    residuals, taken from ``W``'s, must still be those of all the gaps: every residual of the
+    result over all gaps <= 1e-13 (stationarity within its round-off floor), and the projection
+    that of the default window to 1e-12."""
+    import squirm.contact as contact
+
+    rng = np.random.default_rng(2)
+    box, R, h, dt = Box(), 0.02, 0.004, 0.1
+    x = random_placement(box, 300, R, h, rng)
+    th = rng.uniform(0, 2 * np.pi, 300)
+    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
+    g = near_gaps(box, x, R, v, dt, h)
+    sizes = []
+    gram = contact._Gram
+
+    class Spy(gram):
+        def __init__(self, B):
+            sizes.append(B.shape)
+            super().__init__(B)
+
+    contact._Gram = Spy
+    try:
+        V, lam, _ = project_newton(v.ravel(), g, window=0.02, sweeps=0)
+    finally:
+        contact._Gram = gram
+    newton = [m for m, n in sizes if n == 600]  # the Newton matrices' G_W, |W| x 2N (the active-set B: 2N x |A|)
+    assert len(set(newton)) >= 2 and newton[-1] > newton[0]  # W grew
+    k = kkt_residuals(v.ravel(), g, V, lam)
+    assert max(k["primal"], k["dual"], k["complementarity"]) <= 1e-13
+    assert k["stationarity"] <= max(1e-13, 16 * np.finfo(float).eps * 1e4 * (1 + np.abs(g.b).max()))
+    V0, _, _ = project_newton(v.ravel(), g)
+    assert np.abs(V - V0).max() <= 1e-12 * np.abs(V0).max()
 
 
 def test_the_active_set_step_does_not_return_an_infeasible_v_star():

@@ -221,7 +221,7 @@ def test_a_sweep_spec_with_one_bad_point_is_refused_before_any_work(tmp_path):
     assert rc == 2 and "--grid" in err and not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("key, value", [("grid", "abc"), ("dt", "none"), ("method", 3)])
+@pytest.mark.parametrize("key, value", [("grid", "abc"), ("dt", "none"), ("method", 3), ("scene", "nope")])
 def test_a_run_whose_parameters_were_altered_is_refused_on_resume(tmp_path, real_run, key, value):
     f = tmp_path / "run.h5"
     f.write_bytes(real_run.read_bytes())

@@ -2,7 +2,7 @@
 steps 5-7 of ``benchmarks/contacts.py``'s lattice at 60 % (``N`` to change), each projection's
 factorisations by kind (the active-set steps' dual matrices; the Newton matrices by ``rho``,
 fresh pattern or numeric refactorisation; the Woodbury steps taken and refused, with the refused
-``|C|``), then each active-set try replayed: its first ``A``, the last of its three refinements
+``|C|``, and the budgets), then each active-set try replayed: its first ``A``, the last of its three refinements
 relative to the solution (an inconsistent ``A`` when it is large), and the wrong signs of its
 first step (negative multipliers, violated gaps).
 
@@ -27,7 +27,7 @@ _modify, _factor, _active_set = C._Woodbury.modify, C._Gram.factor, C._active_se
 
 def modify(self, inA):
     ok = _modify(self, inA)
-    events.append(("woodbury " + ("taken" if ok else "refused"), self.rho, int((inA != self.in0).sum())))
+    events.append(("woodbury " + ("taken" if ok else "refused"), self.rho, int((inA != self.in0).sum()), self.budget))
     return ok
 
 
@@ -74,6 +74,7 @@ def main(n: int = 10000):
         count = collections.Counter(e[:2] if e[0].startswith("woodbury") else e for e in events)
         print(f"step {s + 5}: {f} factorisations;", ", ".join(f"{k}: {c}" for k, c in sorted(count.items(), key=str)))
         print("  refused |C|:", [e[2] for e in events if e[0] == "woodbury refused"])
+        print("  budgets (a refactorisation in solves):", sorted({round(e[3], 1) for e in events if e[0].startswith("woodbury")}))
         for a in tries:
             print("  active-set try:", replay(*a[:4]))
 
