@@ -243,9 +243,9 @@ def _line_search(Vd, dd, r, q, rho):  # pragma: no cover - compiled
     updated at each, the root is ``-a / c`` on the first piece whose right end has ``psi >= 0``.
     Only the breakpoints below an upper bound of the root are kept, in a binary heap (the root is
     mostly within the first few of some hundreds), and the loops over the terms select rather
-    than branch (their signs are random: selecting alone took a call on 4,400 terms from 55 to 28 µs,
-    the heap then to 21).  Distinct breakpoints are taken in the order a sort gives; tied ones in
-    the heap's order, which changes the sums by round-off only."""
+    than branch (their signs are random, so branches on them are mispredicted half the time;
+    docs/methods.md#contacts).  Distinct breakpoints are taken in the order a sort gives; tied
+    ones in the heap's order, which changes the sums by round-off only."""
     m = len(r)
     a0, c0, up = Vd, dd, -Vd
     for k in range(m):
@@ -602,8 +602,8 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     look for violated gaps among them only, and the KKT residuals are those of the whole set
     (``lam = 0`` outside ``W``), one product with ``G_all`` for each result checked: a result
     that violates a gap outside ``W`` is refused (where ``W`` is the Newton method's, the
-    augmented Lagrangian then goes on and its check of ``W`` takes such a gap in; with the default
-    window this was not seen, with windows of 0.02-0.1 it took 8 of 64 steps more factorisations).
+    augmented Lagrangian then goes on and its check of ``W`` takes such a gap in: rare with its
+    default window, research/contacts/README.md).
     Returns ``(V, lam)`` (``lam`` on the whole set) or None, and the factorisations made."""
 
     def checked(V, lam, r):

@@ -30,6 +30,11 @@ class Box:
         return self.Lx * self.Ly
 
     @property
+    def is_finite(self) -> bool:
+        """Both edges finite and positive (a box read from a damaged file may not be)."""
+        return all(np.isfinite(e) and e > 0 for e in (self.Lx, self.Ly))
+
+    @property
     def boundary(self) -> tuple[str, str]:
         """H5MD boundary per axis."""
         return tuple("periodic" if p else "none" for p in self.periodic)

@@ -513,7 +513,7 @@ def scene_from_file(run: Run, t_end: float | None = None, steps: int | None = No
         c = replace(c, t_end=None, steps=int(steps))
     c = check_common(c, particles=False)
     box = run.box
-    if not all(math.isfinite(v) and v > 0 for v in (box.Lx, box.Ly)):  # e.g. a truncated file read as zeros
+    if not box.is_finite:  # e.g. a truncated file read as zeros
         raise InputError("--resume", f"{run.path}: the file's box is damaged (edges {box.Lx:g} x {box.Ly:g})")
     x0, theta0 = run.initial_configuration
     try:

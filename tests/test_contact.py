@@ -723,6 +723,17 @@ def test_near_gaps_assembles_the_rows_written_out():
         assert np.abs(g.D - np.array(D)).max() <= 1e-15 and np.abs(g.b - (h - np.array(D)) / dt).max() <= 1e-13
 
 
+def _free_swimmers(seed: int, dt: float):
+    """300 disks of R = 0.02 at 38 % (margin 0.004, random placement from ``seed``) swimming at
+    speed 0.5 in random directions: their speeds and the gaps of a step ``dt``."""
+    rng = np.random.default_rng(seed)
+    box, R, h = Box(), 0.02, 0.004
+    x = random_placement(box, 300, R, h, rng)
+    th = rng.uniform(0, 2 * np.pi, 300)
+    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
+    return v, near_gaps(box, x, R, v, dt, h)
+
+
 @pytest.mark.parametrize("dt", [0.02, 0.5])
 def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
     """``_active_set`` from ``lam = 0`` on 300 disks at 38 %: at dt 0.02 it ends (three steps were
@@ -730,12 +741,7 @@ def test_the_active_set_step_returns_a_kkt_point_or_nothing(dt):
     from the solution, what it returns, if anything, is a KKT point (it gave up when measured)."""
     from squirm.contact import _active_set
 
-    rng = np.random.default_rng(7)
-    box, R, h = Box(), 0.02, 0.004
-    x = random_placement(box, 300, R, h, rng)
-    th = rng.uniform(0, 2 * np.pi, 300)
-    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
-    g = near_gaps(box, x, R, v, dt, h)
+    v, g = _free_swimmers(7, dt)
     done, made = _active_set(v.ravel(), g.G.tocsr(), g.b, np.zeros(len(g.b)), 6, 1e-13)
     if dt == 0.02:
         V, lam = done
@@ -754,12 +760,7 @@ def test_the_active_set_step_on_a_working_set_is_checked_on_all_gaps():
     all the gaps."""
     from squirm.contact import _active_set
 
-    rng = np.random.default_rng(7)
-    box, R, h, dt = Box(), 0.02, 0.004, 0.02
-    x = random_placement(box, 300, R, h, rng)
-    th = rng.uniform(0, 2 * np.pi, 300)
-    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
-    g = near_gaps(box, x, R, v, dt, h)
+    v, g = _free_swimmers(7, 0.02)
     G, b, Vs = g.G.tocsr(), g.b, v.ravel()
     (V, lam), _ = _active_set(Vs, G, b, np.zeros(len(b)), 6, 1e-13)
     W = np.flatnonzero((G @ Vs - b < 0.5 * np.abs(Vs).max()) | (lam > 0))
@@ -786,12 +787,7 @@ def test_the_newton_projection_ends_where_its_working_set_grows():
     that of the default window to 1e-12."""
     import squirm.contact as contact
 
-    rng = np.random.default_rng(2)
-    box, R, h, dt = Box(), 0.02, 0.004, 0.1
-    x = random_placement(box, 300, R, h, rng)
-    th = rng.uniform(0, 2 * np.pi, 300)
-    v = 0.5 * np.stack([np.cos(th), np.sin(th)], 1)
-    g = near_gaps(box, x, R, v, dt, h)
+    v, g = _free_swimmers(2, 0.1)
     sizes = []
     gram = contact._Gram
 

@@ -327,7 +327,7 @@ def _final_is_valid(out: dict, K: int) -> bool:
     if len(x) != K + 1 or K == 0:
         return len(x) <= K + 1  # nothing to check beyond the complete steps
     box = box_of(out)
-    if not all(np.isfinite(e) and e > 0 for e in (box.Lx, box.Ly)):
+    if not box.is_finite:
         return False  # a damaged box (a cut file reads zeros): the step cannot be recomputed
     dt = float(out["parameters"]["dt"])
     xn, di = box.wrap(x[K - 1] + dt * out["velocity"]["value"][K - 1])
