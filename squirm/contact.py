@@ -606,17 +606,17 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
     default window, research/contacts/README.md).
     Returns ``(V, lam)`` (``lam`` on the whole set) or None, and the factorisations made."""
 
-    def checked(V, lam, r):
+    def checked(V, lam, r, w):
         """``(V, lam)`` on the whole set where its KKT residuals (``r``: the stationarity
-        residual) are all ``<= tol``, else None."""
+        residual, ``w = G V - b`` the slacks of these rows) are all ``<= tol``, else None."""
         if whole is not None:
             Gw, bw, W = whole
             lam_w = np.zeros(len(bw))
             lam_w[W] = lam
-            lam, w_all, b_all = lam_w, Gw @ V - bw, bw
+            lam, w, b_all = lam_w, Gw @ V - bw, bw
         else:
-            w_all, b_all = G @ V - b, b
-        return (V, lam) if max(_kkt(w_all, lam, r, Vs, b_all).values()) <= tol else None
+            b_all = b
+        return (V, lam) if max(_kkt(w, lam, r, Vs, b_all).values()) <= tol else None
 
     lam0 = np.asarray(lam0, float)
     V = _velocities(Vs, G, lam0)
@@ -628,7 +628,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         if len(A) > len(Vs):
             break
         if not len(A):  # no gap held: V* itself, if it is feasible
-            return checked(Vs.copy(), np.zeros(len(b)), np.zeros(len(Vs))), made
+            return checked(Vs.copy(), np.zeros(len(b)), np.zeros(len(Vs)), G @ Vs - b), made
         GA = G[A]
         GAt = GA.T.tocsr()
         d = delta * (1.0 + float(GA.multiply(GA).sum(1).max()))  # the largest diagonal entry, |G_k|^2
@@ -648,7 +648,7 @@ def _active_set(Vs: np.ndarray, G: sp.csr_matrix, b: np.ndarray, lam0: np.ndarra
         bad = np.where(inA, lam < 0, w < 0)
         n_bad = int(bad.sum())
         if n_bad == 0:
-            return checked(V, lam, V - Vs - GAt @ x), made
+            return checked(V, lam, V - Vs - GAt @ x, w), made
         if n_bad >= wrong:
             break
         wrong = n_bad
